@@ -1,0 +1,14 @@
+"""Gear physics, gear models and the numerical algorithms that analyse them.
+
+No orchestration, storage or configuration framework lives here: every function takes plain
+values and arrays and returns plain arrays or small result objects.
+"""
+
+from gearmodels.integrate import RK4Settings, Response, integrate_lanes
+from gearmodels.models import available_models, get_model
+from gearmodels.periodicity import detect_period
+
+__version__ = "0.1.0"
+
+__all__ = ["RK4Settings", "Response", "integrate_lanes", "available_models", "get_model",
+           "detect_period", "__version__"]

@@ -1,0 +1,99 @@
+"""The one interface every gear model implements.
+
+A model is a plain description: its states, its parameters (defaults and ranges), the compiled
+right-hand side (through its kernel) and three NumPy functions that prepare the kernel's inputs
+from per-lane parameter arrays. Everything downstream (integrator, pipeline, store, figures)
+works from this description alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from gearmodels.params import Choice, Harmonics, Param, ParameterError, ParamSet, State
+
+
+@dataclass(frozen=True)
+class Model:
+    """A gear model as the integrator and the pipeline see it.
+
+    * ``kernel``: the compiled RK4 lane kernel (see ``gearmodels.integrate.build_kernel``).
+    * ``switching_phases(lanes) -> (S, L)``: phases (cycles) where a time-varying coefficient
+      jumps, NaN-padded; step nodes are placed on them.
+    * ``tables(lanes, stages, start, end) -> (M, 3, n_tv, L)``: time-varying coefficients at the
+      three RK4 stage phases of every step (``stages`` is ``(M, 3, L)``; ``start``/``end`` bound
+      each step, for piecewise-constant waves that must be read inside the step).
+    * ``constants(lanes) -> (n_p, L)``: the constant parameters the right-hand side reads.
+    * ``cross_check(lanes)``: raises ParameterError for inconsistent combinations.
+    * ``derive(lanes)``: fills derived parameters (e.g. the mean load from a force ratio).
+    """
+
+    name: str
+    description: str
+    source: str
+    states: tuple[State, ...]
+    params: ParamSet
+    kernel: Callable
+    switching_phases: Callable
+    tables: Callable
+    constants: Callable
+    frequency: str = "Omega"
+    observable: int = 0
+    rate: int = 1
+    cross_check: Callable = lambda lanes: None
+    derive: Callable = lambda lanes: lanes
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.states)
+
+    def validate(self, values: dict[str, Any], prefix: str = "model.params") -> dict[str, Any]:
+        """Check every given value against its declaration; unknown names are refused."""
+        checked = {}
+        for key, value in values.items():
+            if key not in self.params:
+                known = ", ".join(p.name for p in self.params)
+                raise ParameterError(f"{prefix}.{key} is not a parameter of model {self.name!r}: allowed {known}")
+            checked[key] = self.params[key].check(value, f"{prefix}.{key}")
+        return checked
+
+    def lane_arrays(self, values: dict[str, Any]) -> dict[str, np.ndarray]:
+        """Broadcast parameter values to per-lane arrays and derive dependent parameters.
+
+        A NumPy array value is per lane; anything else is shared by all lanes. Scalars become
+        float arrays ``(L,)``, choices string arrays ``(L,)``, harmonics zero-padded ``(R, L)``.
+        """
+        merged = {**self.params.defaults(), **values}
+        sizes = {np.shape(v)[0] for v in merged.values() if isinstance(v, np.ndarray)}
+        if len(sizes) > 1:
+            raise ValueError(f"per-lane parameter arrays differ in length: {sorted(sizes)}")
+        n_lanes = sizes.pop() if sizes else 1
+        lanes = {}
+        for decl in self.params:
+            value = merged[decl.name]
+            per_lane = isinstance(value, np.ndarray)
+            if isinstance(decl, Harmonics):
+                rows = list(value) if per_lane else [value] * n_lanes
+                width = max(len(r) for r in rows)
+                arr = np.zeros((width, n_lanes))
+                for lane, row in enumerate(rows):
+                    arr[: len(row), lane] = row
+            elif isinstance(decl, Choice):
+                arr = np.asarray(value if per_lane else [value] * n_lanes, dtype=object)
+            else:
+                arr = np.array(np.broadcast_to(np.asarray(value, dtype=float), (n_lanes,)))
+            lanes[decl.name] = arr
+        lanes = self.derive(lanes)
+        self.cross_check(lanes)
+        return lanes
+
+
+def scalar(name, default, long_name, units="1", **bounds) -> Param:
+    """Shorthand for a scalar parameter declaration."""
+    return Param(name=name, default=default, long_name=long_name, units=units, **bounds)
+
+
+__all__ = ["Model", "scalar", "Param", "Choice", "Harmonics", "State", "ParamSet", "ParameterError"]

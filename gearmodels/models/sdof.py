@@ -1,0 +1,116 @@
+"""Dimensionless SDOF torsional spur-gear pair with backlash (seed 002 sec. 3.1; the torsional
+part of seed 003's model):
+
+    x'' + 2 xi x' + k(tau) f(x, b) = f_m + f_h Omega^2 cos(Omega tau + phi)
+
+with the backlash function f(x, b) = x - b (x > b), 0 (|x| <= b), x + b (x < -b) and a mean-1
+mesh stiffness k(tau), either a Fourier series or the rectangular single/double-contact wave.
+State: (x, v = x'). Equations, assumptions and parameter table: docs/models.md.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from gearmodels.integrate import build_kernel
+from gearmodels.models.base import Choice, Harmonics, Model, ParameterError, ParamSet, State, scalar
+from gearmodels.stiffness import fourier_stiffness, rectangular_stiffness, rectangular_switch_phase
+
+_XI, _B = 0, 1  # rows of the constant-parameter matrix
+_K, _F = 0, 1  # rows of the time-varying table: stiffness k(tau), total excitation force
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def rhs(y, lane, P, tv, dy):
+    x = y[0, lane]
+    v = y[1, lane]
+    b = P[_B, lane]
+    elastic = max(x - b, 0.0) + min(x + b, 0.0)  # branch-free backlash function for b >= 0
+    dy[0, lane] = v
+    dy[1, lane] = tv[_F, lane] - 2.0 * P[_XI, lane] * v - tv[_K, lane] * elastic
+
+
+PARAMS = ParamSet((
+    scalar("xi", 0.05, "damping ratio", lower=0.0),
+    scalar("Omega", 1.0, "dimensionless meshing frequency", lower=0.0, lower_open=True),
+    scalar("f_m", 0.1, "dimensionless mean load", lower=0.0),
+    scalar("force_ratio", None, "force ratio Delta = f_m / f_h (sets f_m when given)",
+           lower=0.0, optional=True),
+    scalar("f_h", 0.1, "dimensionless static-transmission-error amplitude", lower=0.0),
+    scalar("phi", 0.0, "phase of the transmission-error excitation", "rad"),
+    scalar("b", 1.0, "dimensionless half backlash", lower=0.0),
+    Choice("stiffness", "fourier", ("fourier", "rectangular"), "mesh stiffness wave"),
+    Harmonics("kappa", (0.2,), scalar("kappa", 0.0, "stiffness harmonic amplitude", lower=0.0),
+              "relative amplitudes kappa_r of the Fourier stiffness harmonics"),
+    Harmonics("psi", (0.0,), scalar("psi", 0.0, "stiffness harmonic phase", "rad"),
+              "phases psi_r of the Fourier stiffness harmonics", "rad"),
+    scalar("contact_ratio", 1.6, "contact ratio of the rectangular stiffness wave",
+           lower=1.0, upper=2.0, upper_open=True),
+    scalar("stiffness_ratio", 1.5, "double/single-pair stiffness ratio of the rectangular wave",
+           lower=0.0, lower_open=True),
+))
+
+
+def derive(lanes):
+    given = np.isfinite(lanes["force_ratio"])
+    lanes["f_m"] = np.where(given, lanes["force_ratio"] * lanes["f_h"], lanes["f_m"])
+    return lanes
+
+
+def cross_check(lanes):
+    fourier = lanes["stiffness"] == "fourier"
+    if lanes["psi"].shape[0] > lanes["kappa"].shape[0]:
+        raise ParameterError("model.params.psi has more entries than model.params.kappa: "
+                             "allowed one phase per stiffness harmonic")
+    if np.any(fourier & (lanes["kappa"].sum(axis=0) >= 1.0)):
+        raise ParameterError("model.params.kappa sums to >= 1, so k(tau) would become negative: "
+                             "allowed sum(kappa) < 1")
+
+
+def switching_phases(lanes):
+    rectangular = lanes["stiffness"] == "rectangular"
+    if not rectangular.any():
+        return np.empty((0, rectangular.size))
+    return np.where(rectangular, rectangular_switch_phase(lanes["contact_ratio"]), np.nan)[None, :]
+
+
+def tables(lanes, stages, start, end):
+    n_steps, _, n_lanes = stages.shape
+    tv = np.empty((n_steps, 3, 2, n_lanes))
+    kinds = lanes["stiffness"]
+    k = np.empty((n_steps, 3, n_lanes))
+    fourier = kinds == "fourier"
+    if fourier.any():
+        psi = np.zeros_like(lanes["kappa"])
+        psi[: lanes["psi"].shape[0]] = lanes["psi"]
+        k[...] = fourier_stiffness(stages, lanes["kappa"][:, None, None, :], psi[:, None, None, :])
+    if (~fourier).any():
+        # steps never straddle a switch, so the value inside the step holds for all stages
+        mid = 0.5 * (start + end)
+        rect = rectangular_stiffness(mid, lanes["contact_ratio"], lanes["stiffness_ratio"])
+        k[...] = np.where(fourier, k, rect[:, None, :])
+    tv[:, :, _K] = k
+    omega = lanes["Omega"]
+    tv[:, :, _F] = lanes["f_m"] + lanes["f_h"] * omega**2 * np.cos(2.0 * np.pi * stages + lanes["phi"])
+    return tv
+
+
+def constants(lanes):
+    return np.stack([lanes["xi"], lanes["b"]])
+
+
+MODEL = Model(
+    name="sdof",
+    description="SDOF torsional spur pair with backlash and time-varying mesh stiffness",
+    source="seed 002 sec. 3.1; seed 003 eqs. (2)-(8), torsional part",
+    states=(State("x", "dimensionless dynamic transmission error"),
+            State("v", "dimensionless dynamic transmission error rate")),
+    params=PARAMS,
+    kernel=build_kernel(globals(), n_state=2),
+    switching_phases=switching_phases,
+    tables=tables,
+    constants=constants,
+    cross_check=cross_check,
+    derive=derive,
+)

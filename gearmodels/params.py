@@ -1,0 +1,138 @@
+"""Parameter and state declarations shared by every model.
+
+A model declares each parameter once, with its default, its valid range, its units and a long
+name. The same declaration checks a single value from config and every value of a grid axis, so a
+range can never be enforced in one place and forgotten in another.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+
+class ParameterError(ValueError):
+    """A parameter value outside what its declaration allows (message is one line)."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One scalar model parameter.
+
+    ``lower``/``upper`` bound the value; ``lower_open``/``upper_open`` make the bound strict.
+    ``optional`` parameters may be ``None`` (for example a force ratio that, when given,
+    defines the mean load instead of ``f_m``).
+    """
+
+    name: str
+    default: float | None
+    long_name: str
+    units: str = "1"
+    lower: float = -math.inf
+    upper: float = math.inf
+    lower_open: bool = False
+    upper_open: bool = False
+    optional: bool = False
+
+    def allowed(self) -> str:
+        if self.lower == -math.inf and self.upper == math.inf:
+            text = "a finite number"
+        elif self.upper == math.inf:
+            text = f"{self.name} {'>' if self.lower_open else '>='} {self.lower:g}"
+        elif self.lower == -math.inf:
+            text = f"{self.name} {'<' if self.upper_open else '<='} {self.upper:g}"
+        else:
+            left = "(" if self.lower_open else "["
+            right = ")" if self.upper_open else "]"
+            text = f"{self.name} in {left}{self.lower:g}, {self.upper:g}{right}"
+        return text + (" or null" if self.optional else "")
+
+    def check(self, value: Any, key: str) -> float | None:
+        """Return ``value`` as float, or raise ParameterError naming ``key`` and the range."""
+        if value is None:
+            if self.optional:
+                return None
+            raise ParameterError(f"{key} is required: allowed {self.allowed()} ({self.long_name})")
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(
+                f"{key} = {value!r} is not a number: allowed {self.allowed()} ({self.long_name})"
+            )
+        value = float(value)
+        below = value < self.lower or (self.lower_open and value == self.lower)
+        above = value > self.upper or (self.upper_open and value == self.upper)
+        if not math.isfinite(value) or below or above:
+            raise ParameterError(
+                f"{key} = {value:g} is out of range: allowed {self.allowed()} ({self.long_name})"
+            )
+        return value
+
+
+@dataclass(frozen=True)
+class State:
+    """One component of a model's first-order state vector."""
+
+    name: str
+    long_name: str
+    units: str = "1"
+
+
+@dataclass(frozen=True)
+class ParamSet:
+    """An ordered collection of :class:`Param` with lookup by name."""
+
+    params: tuple[Param | Choice | Harmonics, ...]
+    by_name: dict[str, Param | Choice | Harmonics] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "by_name", {p.name: p for p in self.params})
+
+    def __getitem__(self, name: str) -> Param | Choice | Harmonics:
+        return self.by_name[name]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.by_name
+
+    def __iter__(self):
+        return iter(self.params)
+
+    def defaults(self) -> dict[str, Any]:
+        return {p.name: p.default for p in self.params}
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A parameter that takes one of a few named values (e.g. the stiffness wave's kind)."""
+
+    name: str
+    default: str
+    choices: tuple[str, ...]
+    long_name: str
+    units: str = ""
+
+    def allowed(self) -> str:
+        return "one of " + ", ".join(self.choices)
+
+    def check(self, value: Any, key: str) -> str:
+        if value not in self.choices:
+            raise ParameterError(f"{key} = {value!r} is not allowed: {self.allowed()} ({self.long_name})")
+        return value
+
+
+@dataclass(frozen=True)
+class Harmonics:
+    """A list of per-harmonic values (e.g. Fourier amplitudes); each element obeys ``element``."""
+
+    name: str
+    default: tuple[float, ...]
+    element: Param
+    long_name: str
+    units: str = "1"
+
+    def allowed(self) -> str:
+        return f"a list whose elements satisfy {self.element.allowed()}"
+
+    def check(self, value: Any, key: str) -> tuple[float, ...]:
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+            raise ParameterError(f"{key} = {value!r} is not a list: allowed {self.allowed()} ({self.long_name})")
+        return tuple(self.element.check(v, f"{key}[{i}]") for i, v in enumerate(value))

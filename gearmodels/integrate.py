@@ -28,99 +28,126 @@ _inline_jit = numba.njit(cache=True, nogil=True, inline="always")
 STATUS_OK = 0
 STATUS_DIVERGED = 1
 
-_TILE = 64  # lanes per cache tile of the compiled kernel
+_TILE = 32  # lanes per tile: its tables and step buffer stay in L2, its lane loop in vector registers
 
-_KERNEL_SOURCE = '''
+_KERNEL_SOURCE = """
 @_nb.njit(cache=True, nogil=True, error_model="numpy")
 def advance(y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
             series_slot, uniform_index, poincare, x_max, x_min, local_maxima, series, status):
-    # tiles of lanes small enough that the stage arrays stay in L1 cache
-    n_lanes = y.shape[1]
-    for t0 in range(0, n_lanes, _TILE):
-        t1 = min(t0 + _TILE, n_lanes)
-        y_tile = _np.ascontiguousarray(y[:, t0:t1])
-        _advance_tile(y_tile, _np.ascontiguousarray(P[:, t0:t1]),
-                      _np.ascontiguousarray(tv[:, :, :, t0:t1]), _np.ascontiguousarray(dt[:, t0:t1]),
-                      n_transient, n_kept, bound, obs, rate, series_slot[t0:t1],
-                      _np.ascontiguousarray(uniform_index[:, t0:t1]), poincare[t0:t1],
-                      x_max[t0:t1], x_min[t0:t1], local_maxima[t0:t1], series, status[t0:t1])
-        y[:, t0:t1] = y_tile
+    for t0 in range(0, y.shape[1], _TILE):
+        _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate, series_slot,
+                      uniform_index, poincare, x_max, x_min, local_maxima, series, status)
 
 
 @_nb.njit(cache=True, nogil=True, error_model="numpy")
-def _advance_tile(y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
+def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
                   series_slot, uniform_index, poincare, x_max, x_min, local_maxima, series, status):
-    n, L = y.shape
+    L = min(_TILE, y.shape[1] - t0)
     M = dt.shape[0]
     N = uniform_index.shape[0]
     max_peaks = local_maxima.shape[2]
-    ybuf = _np.empty((M + 1, n, L))
-    k1 = _np.empty((n, L))
-    k2 = _np.empty((n, L))
-    k3 = _np.empty((n, L))
-    k4 = _np.empty((n, L))
-    yt = _np.empty((n, L))
-    yt2 = _np.empty((n, L))
-    # a frozen lane takes zero-length steps: no branch in the hot loop
-    active = _np.ones(L)
-    for lane in range(L):
-        if status[lane] != 0:
-            active[lane] = 0.0
-    for p in range(n_transient + n_kept):
-        ybuf[0] = y
+    # Tile-local copies, always _TILE lanes wide: their strides are compile-time constants, so
+    # LLVM proves that the lane loop's loads and stores never overlap and vectorises it.
+    ybuf = _np.empty((M + 1, _N_STATE, _TILE))
+    Pt = _np.empty((_N_CONSTANTS, _TILE))
+    tvt = _np.empty((M, 3, _N_TABLES, _TILE))
+    h = _np.empty((M, _TILE))
+    active = _np.zeros(_TILE, dtype=_np.bool_)
+    for lane in range(_TILE):
+        # padding lanes repeat the tile's last lane and stay frozen
+        src = t0 + min(lane, L - 1)
+        active[lane] = lane < L and status[src] == 0
+        for i in range(_N_STATE):
+            ybuf[M, i, lane] = y[i, src]
+        for i in range(_N_CONSTANTS):
+            Pt[i, lane] = P[i, src]
         for m in range(M):
-            tv0 = tv[m, 0]
-            tv1 = tv[m, 1]
-            tv2 = tv[m, 2]
-            h = dt[m]
-            # one fused pass per stage; the state size is a compile-time constant, so the
-            # inner loops unroll and the lane loop vectorises
-            for lane in range(L):
-                rhs(y, lane, P, tv0, k1)
-                hh = 0.5 * active[lane] * h[lane]
-                for i in range(_N_STATE):
-                    yt[i, lane] = y[i, lane] + hh * k1[i, lane]
-            for lane in range(L):
-                rhs(yt, lane, P, tv1, k2)
-                hh = 0.5 * active[lane] * h[lane]
-                for i in range(_N_STATE):
-                    yt2[i, lane] = y[i, lane] + hh * k2[i, lane]
-            for lane in range(L):
-                rhs(yt2, lane, P, tv1, k3)
-                hh = active[lane] * h[lane]
-                for i in range(_N_STATE):
-                    yt[i, lane] = y[i, lane] + hh * k3[i, lane]
-            for lane in range(L):
-                rhs(yt, lane, P, tv2, k4)
-                h6 = active[lane] * h[lane] / 6.0
-                for i in range(_N_STATE):
-                    y[i, lane] += h6 * (k1[i, lane] + 2.0 * (k2[i, lane] + k3[i, lane]) + k4[i, lane])
-                    ybuf[m + 1, i, lane] = y[i, lane]
+            for s in range(3):
+                for i in range(_N_TABLES):
+                    tvt[m, s, i, lane] = tv[m, s, i, src]
+            # a frozen lane takes zero-length steps: no branch in the hot loop
+            h[m, lane] = dt[m, src] if active[lane] else 0.0
+    for p in range(n_transient + n_kept):
+        ybuf[0] = ybuf[M]
+        for m in range(M):
+            for lane in range(_TILE):
+                step = h[m, lane]
+                half = 0.5 * step
+                par = _load_constants(Pt, lane)
+                y0 = _load_state(ybuf, m, lane)
+                k1 = rhs(y0, par, _load_tables(tvt, m, 0, lane))
+                mid = _load_tables(tvt, m, 1, lane)
+                k2 = rhs(_axpy(y0, half, k1), par, mid)
+                k3 = rhs(_axpy(y0, half, k2), par, mid)
+                k4 = rhs(_axpy(y0, step, k3), par, _load_tables(tvt, m, 2, lane))
+                _store_rk4(ybuf, m + 1, lane, y0, step / 6.0, k1, k2, k3, k4)
         kept = p - n_transient
         for lane in range(L):
-            if active[lane] == 0.0:
+            if not active[lane]:
                 continue
+            out = t0 + lane
             finite = True
-            for i in range(n):
-                if not _np.abs(y[i, lane]) <= bound:
+            for i in range(_N_STATE):
+                if not _np.abs(ybuf[M, i, lane]) <= bound:
                     finite = False
             if not finite:
-                status[lane] = 1
-                active[lane] = 0.0
-                for i in range(n):
-                    y[i, lane] = 0.0
+                status[out] = 1
+                active[lane] = False
+                ybuf[M, :, lane] = 0.0
+                h[:, lane] = 0.0
                 continue
             if kept < 0:
                 continue
-            for i in range(n):
-                poincare[lane, kept, i] = y[i, lane]
-            _period_extremes(ybuf, dt, lane, obs, rate, kept, x_max, x_min, local_maxima, max_peaks)
-            slot = series_slot[lane]
+            for i in range(_N_STATE):
+                poincare[out, kept, i] = ybuf[M, i, lane]
+            _period_extremes(ybuf, h, lane, out, obs, rate, kept, x_max, x_min, local_maxima,
+                             max_peaks)
+            slot = series_slot[out]
             if slot >= 0:
                 for j in range(N):
-                    for i in range(n):
-                        series[slot, kept * N + j, i] = ybuf[uniform_index[j, lane], i, lane]
-'''
+                    for i in range(_N_STATE):
+                        series[slot, kept * N + j, i] = ybuf[uniform_index[j, out], i, lane]
+    for lane in range(L):
+        for i in range(_N_STATE):
+            y[i, t0 + lane] = ybuf[M, i, lane]
+"""
+
+
+def _tuple_helpers(n_state: int, n_constants: int, n_tables: int) -> str:
+    """Source of the kernel's per-lane tuple loads, stores and RK4 combinations.
+
+    Unrolled per component, so the lane loop body is straight-line scalar code.
+    """
+    def tup(fmt, n):
+        return "(" + "".join(fmt.format(i=i) + ", " for i in range(n)) + ")"
+
+    store = "\n".join(f"    a[m, {i}, lane] = y[{i}] + h6 * (k1[{i}] + 2.0 * (k2[{i}] + k3[{i}]) + k4[{i}])"
+                      for i in range(n_state))
+    return f"""
+@_inline
+def _load_state(a, m, lane):
+    return {tup("a[m, {i}, lane]", n_state)}
+
+
+@_inline
+def _load_constants(a, lane):
+    return {tup("a[{i}, lane]", n_constants)}
+
+
+@_inline
+def _load_tables(a, m, s, lane):
+    return {tup("a[m, s, {i}, lane]", n_tables)}
+
+
+@_inline
+def _axpy(y, a, k):
+    return {tup("y[{i}] + a * k[{i}]", n_state)}
+
+
+@_inline
+def _store_rk4(a, m, lane, y, h6, k1, k2, k3, k4):
+{store}
+"""
 
 
 @_inline_jit
@@ -148,8 +175,11 @@ def _hermite_extremum(x0, v0, x1, v1, h):
 
 
 @_inline_jit
-def _period_extremes(ybuf, dt, lane, obs, rate, kept, x_max, x_min, local_maxima, max_peaks):
-    """Per-period max/min of the observable and its local maxima, refined between step nodes."""
+def _period_extremes(ybuf, dt, lane, out, obs, rate, kept, x_max, x_min, local_maxima, max_peaks):
+    """Per-period max/min of the observable and its local maxima, refined between step nodes.
+
+    ``lane`` indexes the tile's ``ybuf`` and ``dt``, ``out`` the output arrays.
+    """
     hi = ybuf[0, obs, lane]
     lo = hi
     found = 0
@@ -165,24 +195,29 @@ def _period_extremes(ybuf, dt, lane, obs, rate, kept, x_max, x_min, local_maxima
             if v0 > 0.0:
                 hi = max(hi, xe)
                 if found < max_peaks:
-                    local_maxima[lane, kept, found] = xe
+                    local_maxima[out, kept, found] = xe
                     found += 1
             else:
                 lo = min(lo, xe)
-    x_max[lane, kept] = hi
-    x_min[lane, kept] = lo
+    x_max[out, kept] = hi
+    x_min[out, kept] = lo
 
 
-def build_kernel(namespace: dict, n_state: int):
+def build_kernel(namespace: dict, n_state: int, n_constants: int, n_tables: int):
     """Compile the RK4 lane kernel into a model module's namespace and return it.
 
-    ``namespace`` must be the module's ``globals()`` and define ``rhs(y, lane, P, tv, dy)``,
-    a numba function writing ``dy[:, lane]`` from state ``y[:, lane]``, constant parameters
-    ``P[:, lane]`` and tabulated time-varying values ``tv[:, lane]`` at the current stage.
+    ``namespace`` must be the module's ``globals()`` and define ``rhs(y, p, c) -> dy``, a numba
+    function on one lane with scalar tuples: state ``y`` (``n_state``), constant parameters
+    ``p`` (``n_constants``, the rows of ``constants``) and time-varying values ``c``
+    (``n_tables``, the table rows at the current RK4 stage); it returns the ``n_state``
+    derivatives as a tuple. It should be ``inline="always"`` and branch-free (use
+    conditional expressions or min/max, which compile to selects), so that the kernel's lane
+    loop vectorises.
     """
-    namespace.update(_nb=numba, _np=np, _period_extremes=_period_extremes, _TILE=_TILE,
-                     _N_STATE=n_state)
-    exec(compile(_KERNEL_SOURCE, namespace["__file__"], "exec"), namespace)
+    namespace.update(_nb=numba, _np=np, _inline=_inline_jit, _period_extremes=_period_extremes,
+                     _TILE=_TILE, _N_STATE=n_state, _N_CONSTANTS=n_constants, _N_TABLES=n_tables)
+    source = _tuple_helpers(n_state, n_constants, n_tables) + _KERNEL_SOURCE
+    exec(compile(source, namespace["__file__"], "exec"), namespace)
     return namespace["advance"]
 
 

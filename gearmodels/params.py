@@ -34,6 +34,7 @@ class Param:
     lower_open: bool = False
     upper_open: bool = False
     optional: bool = False
+    symbol: str = ""  # as in the papers, for figure labels (matplotlib mathtext)
 
     def allowed(self) -> str:
         if self.lower == -math.inf and self.upper == math.inf:

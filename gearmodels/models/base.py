@@ -75,14 +75,14 @@ class Model:
         for decl in self.params:
             value = merged[decl.name]
             per_lane = isinstance(value, np.ndarray)
-            if isinstance(decl, Harmonics):
-                rows = list(value) if per_lane else [value] * n_lanes
-                width = max(len(r) for r in rows)
-                arr = np.zeros((width, n_lanes))
-                for lane, row in enumerate(rows):
+            if isinstance(decl, Harmonics) and per_lane:
+                arr = np.zeros((max(len(r) for r in value), n_lanes))
+                for lane, row in enumerate(value):
                     arr[: len(row), lane] = row
+            elif isinstance(decl, Harmonics):
+                arr = np.repeat(np.asarray(value, dtype=float).reshape(-1, 1), n_lanes, axis=1)
             elif isinstance(decl, Choice):
-                arr = np.asarray(value if per_lane else [value] * n_lanes, dtype=object)
+                arr = np.asarray(value, dtype=object) if per_lane else np.full(n_lanes, value, dtype=object)
             else:
                 arr = np.array(np.broadcast_to(np.asarray(value, dtype=float), (n_lanes,)))
             lanes[decl.name] = arr

@@ -22,31 +22,31 @@ _K, _F = 0, 1  # rows of the time-varying table: stiffness k(tau), total excitat
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def rhs(y, lane, P, tv, dy):
-    x = y[0, lane]
-    v = y[1, lane]
-    b = P[_B, lane]
-    elastic = max(x - b, 0.0) + min(x + b, 0.0)  # branch-free backlash function for b >= 0
-    dy[0, lane] = v
-    dy[1, lane] = tv[_F, lane] - 2.0 * P[_XI, lane] * v - tv[_K, lane] * elastic
+def rhs(y, p, c):
+    x, v = y
+    b = p[_B]
+    elastic = x - max(-b, min(x, b))  # backlash function for b >= 0 as a select, exact
+    return v, c[_F] - 2.0 * p[_XI] * v - c[_K] * elastic
 
 
 PARAMS = ParamSet((
-    scalar("xi", 0.05, "damping ratio", lower=0.0),
-    scalar("Omega", 1.0, "dimensionless meshing frequency", lower=0.0, lower_open=True),
-    scalar("f_m", 0.1, "dimensionless mean load", lower=0.0),
+    scalar("xi", 0.05, "damping ratio", lower=0.0, symbol=r"$\xi$"),
+    scalar("Omega", 1.0, "dimensionless meshing frequency", lower=0.0, lower_open=True,
+           symbol=r"$\Omega$"),
+    scalar("f_m", 0.1, "dimensionless mean load", lower=0.0, symbol=r"$f_m$"),
     scalar("force_ratio", None, "force ratio Delta = f_m / f_h (sets f_m when given)",
-           lower=0.0, optional=True),
-    scalar("f_h", 0.1, "dimensionless static-transmission-error amplitude", lower=0.0),
+           lower=0.0, optional=True, symbol=r"$\Delta$"),
+    scalar("f_h", 0.1, "dimensionless static-transmission-error amplitude", lower=0.0,
+           symbol=r"$f_h$"),
     scalar("phi", 0.0, "phase of the transmission-error excitation", "rad"),
-    scalar("b", 1.0, "dimensionless half backlash", lower=0.0),
+    scalar("b", 1.0, "dimensionless half backlash", lower=0.0, symbol=r"$b$"),
     Choice("stiffness", "fourier", ("fourier", "rectangular"), "mesh stiffness wave"),
     Harmonics("kappa", (0.2,), scalar("kappa", 0.0, "stiffness harmonic amplitude", lower=0.0),
               "relative amplitudes kappa_r of the Fourier stiffness harmonics"),
     Harmonics("psi", (0.0,), scalar("psi", 0.0, "stiffness harmonic phase", "rad"),
               "phases psi_r of the Fourier stiffness harmonics", "rad"),
     scalar("contact_ratio", 1.6, "contact ratio of the rectangular stiffness wave",
-           lower=1.0, upper=2.0, upper_open=True),
+           lower=1.0, upper=2.0, upper_open=True, symbol=r"$\varepsilon$"),
     scalar("stiffness_ratio", 1.5, "double/single-pair stiffness ratio of the rectangular wave",
            lower=0.0, lower_open=True),
 ))
@@ -107,7 +107,7 @@ MODEL = Model(
     states=(State("x", "dimensionless dynamic transmission error"),
             State("v", "dimensionless dynamic transmission error rate")),
     params=PARAMS,
-    kernel=build_kernel(globals(), n_state=2),
+    kernel=build_kernel(globals(), n_state=2, n_constants=2, n_tables=2),
     switching_phases=switching_phases,
     tables=tables,
     constants=constants,

@@ -1,0 +1,58 @@
+# Top-level config of `python -m pipeline`. Pick a study with study=<name>; every value can be
+# overridden on the command line (e.g. solver.kept_periods=200, executor=distributed
+# executor.address=tcp://host:8786). Schema and checks: pipeline/config.py.
+defaults:
+  - _self_
+  - model: sdof
+  - solver: rk4
+  - executor: local
+  - study: quickstart
+
+# all: compute pending chunks, then draw figures; run: compute only; plot: figures only
+stage: all
+# stores go to <results_root>/<study.name>/store.zarr, figures next to them
+results_root: results
+# target number of grid points per chunk (one chunk = one Dask task = one store region);
+# an existing store keeps the chunking it was made with
+chunk_points: 4096
+progress: true
+
+hydra:
+  job_logging:
+    version: 1
+    formatters:
+      simple:
+        format: "[%(asctime)s] %(message)s"
+        datefmt: "%H:%M:%S"
+    handlers:
+      console:
+        class: logging.StreamHandler
+        formatter: simple
+        stream: ext://sys.stdout
+    root:
+      level: WARNING
+      handlers: [console]
+    loggers:
+      pipeline:
+        level: INFO
+      distributed:
+        level: WARNING
+    disable_existing_loggers: false
+  run:
+    dir: .
+  output_subdir: null
+  job:
+    chdir: false
+  help:
+    app_name: pipeline
+    header: |
+      pipeline: config-driven parameter studies of nonlinear spur-gear dynamics.
+      Runs a study (a labelled grid of model and solver parameters) on Dask, stores the
+      results in results/<study>/store.zarr and draws figures in results/<study>/figures/.
+      Usage: python -m pipeline study=<name> [key=value ...]
+    footer: |
+      Examples:
+        python -m pipeline                                   # the quickstart study
+        python -m pipeline study=seed003_sdof_frequency      # seed 003's grid on the SDOF model
+        python -m pipeline study=quickstart stage=plot       # redraw the figures only
+        python -m pipeline --cfg job study=quickstart        # show the composed config

@@ -1,0 +1,7 @@
+# A dask.distributed LocalCluster on this machine: one single-threaded worker process per core.
+kind: local
+address: null
+n_workers: null
+threads_per_worker: 1
+memory_limit: auto
+dashboard_address: ":0"

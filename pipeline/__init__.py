@@ -1,0 +1,1 @@
+"""Orchestration: config -> grid -> Dask tasks -> zarr store -> figures."""

@@ -1,0 +1,79 @@
+"""``python -m pipeline study=<name> [overrides]``: a Hydra app with one-line config errors.
+
+Hydra composes ``conf/`` (groups model, study, solver, executor). Before Hydra's own run, the same
+composition and every check of the study are done once in a preflight, so a mistyped key, a
+missing option or an out-of-range value ends in one line naming the key and what is allowed,
+with exit status 2 and nothing created.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.config_store import ConfigStore
+from hydra.errors import MissingConfigException
+from omegaconf import DictConfig
+
+from gearmodels.models import available_models, get_model
+from gearmodels.params import Harmonics
+from pipeline.config import ConfigError, apply_schema, one_line
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+log = logging.getLogger("pipeline")
+
+
+def register_model_defaults() -> None:
+    """``model/<name>_defaults``: every model's declared defaults, for conf/model/<name>.yaml."""
+    store = ConfigStore.instance()
+    for name in available_models():
+        model = get_model(name)
+        params = {p.name: list(p.default) if isinstance(p, Harmonics) else p.default for p in model.params}
+        store.store(group="model", name=f"{name}_defaults",
+                    node={"name": name, "params": params, "initial_state": {s: 0.0 for s in model.state_names}})
+
+
+def _fail(message: str) -> None:
+    print(f"error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def preflight(overrides: list[str]) -> None:
+    """Compose and validate exactly as the run will; exit 2 with one line on any mistake."""
+    from hydra import compose, initialize_config_dir
+
+    from pipeline.run import prepare
+
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = compose(config_name="config", overrides=overrides)
+    except MissingConfigException as exc:
+        options = f": allowed {', '.join(sorted(exc.options))}" if exc.options else ""
+        _fail(f"{exc.missing_cfg_file or one_line(exc)} does not exist{options}")
+    except Exception as exc:  # Hydra's override and composition errors
+        _fail(one_line(exc))
+    try:
+        prepare(apply_schema(cfg))
+    except ConfigError as exc:
+        _fail(str(exc))
+
+
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
+def hydra_main(cfg: DictConfig) -> None:
+    from pipeline.run import run_study
+
+    try:
+        path = run_study(apply_schema(cfg))
+    except ConfigError as exc:
+        _fail(str(exc))
+    log.info("store: %s", path)
+
+
+def main() -> None:
+    register_model_defaults()
+    args = sys.argv[1:]
+    if not any(a.startswith("-") for a in args):
+        preflight(args)
+    hydra_main()

@@ -1,0 +1,183 @@
+"""Structured config (the schema Hydra's composed config is checked against) and its validation.
+
+Everything a run needs is checked here, before any store, cluster or figure is touched: types
+and unknown keys by OmegaConf against the dataclasses, value ranges by each model's own parameter
+declarations, and the consistency of the grid. Every failure is one line naming the key and
+what is allowed (:class:`ConfigError`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from gearmodels.params import ParameterError
+
+
+class ConfigError(ValueError):
+    """A config mistake, reported as one line before any work starts."""
+
+
+@dataclass
+class ModelConfig:
+    name: str = "sdof"
+    params: dict[str, Any] = field(default_factory=dict)
+    initial_state: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class AxisConfig:
+    """One grid axis: a swept parameter (``param`` with ``values`` or ``linspace``), or a named
+    bundle of parameter settings (``cases``, e.g. load cases ``light``/``heavy``)."""
+
+    param: Optional[str] = None
+    values: Optional[list[Any]] = None
+    linspace: Optional[list[float]] = None
+    cases: Optional[dict[str, dict[str, Any]]] = None
+
+
+@dataclass
+class PlotConfig:
+    bifurcation_axis: Optional[str] = None
+    period_map_axes: Optional[list[str]] = None
+    x_bins: int = 400
+    max_frequency_bins: int = 2000
+
+
+@dataclass
+class StudyConfig:
+    name: str = "quickstart"
+    description: str = ""
+    axes: dict[str, AxisConfig] = field(default_factory=dict)
+    series: list[dict[str, Any]] = field(default_factory=list)
+    plots: PlotConfig = field(default_factory=PlotConfig)
+
+
+@dataclass
+class SolverConfig:
+    method: str = "rk4"
+    steps_per_period: int = 256
+    transient_periods: int = 300
+    kept_periods: int = 100
+    max_period: int = 32
+    period_rtol: float = 1e-6
+    period_atol: float = 1e-9
+    divergence_bound: float = 1e6
+    local_maxima_per_period: int = 0
+
+
+@dataclass
+class ExecutorConfig:
+    kind: str = "local"
+    address: Optional[str] = None
+    n_workers: Optional[int] = None
+    threads_per_worker: int = 1
+    memory_limit: str = "auto"
+    dashboard_address: Optional[str] = ":0"
+
+
+@dataclass
+class Config:
+    model: ModelConfig = field(default_factory=ModelConfig)
+    study: StudyConfig = field(default_factory=StudyConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    executor: ExecutorConfig = field(default_factory=ExecutorConfig)
+    stage: str = "all"
+    results_root: str = "results"
+    chunk_points: int = 4096
+    progress: bool = True
+
+
+STAGES = ("all", "run", "plot")
+SOLVER_METHODS = ("rk4",)
+EXECUTOR_KINDS = ("local", "distributed")
+#: solver settings that define the store's shape: never a grid axis
+SHAPE_SETTINGS = ("kept_periods", "max_period", "local_maxima_per_period", "steps_per_period")
+_STUDY_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+def one_line(exc: BaseException) -> str:
+    """The first line of an OmegaConf/Hydra error, prefixed with the key it concerns."""
+    inner = exc
+    while inner.__cause__ is not None and not isinstance(inner, OmegaConfBaseException):
+        inner = inner.__cause__
+    key = getattr(inner, "full_key", None)
+    text = str(getattr(inner, "msg", None) or inner).strip().splitlines()[0]
+    return f"{key}: {text}" if key and key not in text else text
+
+
+def apply_schema(cfg: DictConfig) -> Config:
+    """Check types and unknown keys of a composed config against :class:`Config`."""
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(Config), cfg)
+        return OmegaConf.to_object(merged)
+    except OmegaConfBaseException as exc:
+        raise ConfigError(one_line(exc)) from exc
+
+
+def _check_int(value: int, key: str, lower: int, upper: int | None = None) -> None:
+    if value < lower or (upper is not None and value > upper):
+        allowed = f">= {lower}" if upper is None else f"in [{lower}, {upper}]"
+        raise ConfigError(f"{key} = {value} is out of range: allowed {allowed}")
+
+
+def validate_settings(cfg: Config) -> None:
+    """Checks that need no model: stage, solver, executor and path settings."""
+    for key, value, allowed in (("stage", cfg.stage, STAGES), ("solver.method", cfg.solver.method, SOLVER_METHODS),
+                                ("executor.kind", cfg.executor.kind, EXECUTOR_KINDS)):
+        if value not in allowed:
+            raise ConfigError(f"{key} = {value!r} is not allowed: one of {', '.join(allowed)}")
+    s = cfg.solver
+    _check_int(s.steps_per_period, "solver.steps_per_period", 8)
+    _check_int(s.transient_periods, "solver.transient_periods", 0)
+    _check_int(s.max_period, "solver.max_period", 1)
+    _check_int(s.kept_periods, "solver.kept_periods", 2 * s.max_period)
+    _check_int(s.local_maxima_per_period, "solver.local_maxima_per_period", 0, 64)
+    for key, value in (("solver.period_rtol", s.period_rtol), ("solver.period_atol", s.period_atol),
+                       ("solver.divergence_bound", s.divergence_bound)):
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"{key} = {value} is out of range: allowed a finite number > 0")
+    _check_int(cfg.chunk_points, "chunk_points", 1)
+    e = cfg.executor
+    if e.kind == "distributed" and not e.address:
+        raise ConfigError("executor.address is required with executor=distributed: allowed tcp://HOST:PORT")
+    if e.n_workers is not None:
+        _check_int(e.n_workers, "executor.n_workers", 1)
+    _check_int(e.threads_per_worker, "executor.threads_per_worker", 1)
+    if not _STUDY_NAME.match(cfg.study.name) or ".." in cfg.study.name:
+        raise ConfigError(f"study.name = {cfg.study.name!r} is not allowed: letters, digits, '_', '-', '.' "
+                          "(no path separators or '..'), starting with a letter or digit")
+
+
+def store_path(cfg: Config) -> Path:
+    """``<results_root>/<study>/store.zarr``; the study directory must stay inside the root."""
+    root = Path(cfg.results_root).expanduser().resolve()
+    study_dir = (root / cfg.study.name).resolve()
+    if root not in study_dir.parents:
+        raise ConfigError(f"study.name = {cfg.study.name!r} escapes results_root {str(root)!r}")
+    return study_dir / "store.zarr"
+
+
+def check_writable(root: Path, needed_bytes: int) -> None:
+    """Refuse a results root we cannot write to, or one without room for the store."""
+    existing = root
+    while not existing.exists():
+        existing = existing.parent
+    if not os.access(existing, os.W_OK):
+        raise ConfigError(f"results_root = {str(root)!r} is not writable")
+    free = shutil.disk_usage(existing).free
+    if needed_bytes > free:
+        raise ConfigError(f"the store would need about {needed_bytes / 2**30:.1f} GiB but results_root has "
+                          f"{free / 2**30:.1f} GiB free: allowed a smaller grid, fewer kept periods or another results_root")
+
+
+__all__ = ["Config", "ConfigError", "ParameterError", "apply_schema", "validate_settings", "store_path",
+           "check_writable", "one_line", "SHAPE_SETTINGS"]

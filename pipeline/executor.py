@@ -1,0 +1,36 @@
+"""Dask clients for the configured executor: a LocalCluster here, or an existing scheduler."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+
+from pipeline.config import ExecutorConfig
+
+log = logging.getLogger("pipeline")
+
+
+@contextlib.contextmanager
+def open_client(cfg: ExecutorConfig):
+    """Yield a ``distributed.Client``; a LocalCluster it started is closed on exit."""
+    from distributed import Client, LocalCluster
+
+    if cfg.kind == "distributed":
+        client = Client(cfg.address, timeout="30s")
+        cluster = None
+    else:
+        cluster = LocalCluster(n_workers=cfg.n_workers or os.cpu_count(), threads_per_worker=cfg.threads_per_worker,
+                               processes=True, memory_limit=cfg.memory_limit, dashboard_address=cfg.dashboard_address,
+                               silence_logs=logging.ERROR)
+        client = Client(cluster)
+    try:
+        link = client.dashboard_link if cfg.dashboard_address or cfg.kind == "distributed" else None
+        n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
+        log.info("dask: %s with %d worker(s)%s", cfg.kind if cluster is None else "LocalCluster", n_workers,
+                 f", dashboard {link}" if link else "")
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,163 @@
+"""From a validated config to an immutable study plan: model, grid, solver, series points, hash.
+
+The plan is what every Dask task receives; it is small (axis values, not per-point arrays) and
+deterministic, so a task's key and its region follow from the plan and the chunk id alone.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+import yaml
+
+from gearmodels import RK4Settings
+from gearmodels.models import get_model
+from gearmodels.params import ParameterError
+from pipeline.config import Config, ConfigError, SolverConfig, validate_settings
+from pipeline.grid import Grid, build_grid
+
+#: config sections the hash covers: physics, grid and numerics; not executor, chunking or paths
+HASHED_KEYS = ("model.name", "model.params (all, defaults filled)", "model.initial_state",
+               "study.axes", "study.series", "solver.*")
+
+
+@dataclass(frozen=True)
+class StudyPlan:
+    study: str
+    model_name: str
+    params: dict[str, Any]  # every model parameter, validated, defaults filled
+    initial_state: tuple[float, ...]
+    grid: Grid
+    solver: SolverConfig
+    series_points: tuple[tuple[int, ...], ...]  # grid indices of the points with a time series
+    config_yaml: str
+    config_hash: str
+
+    @cached_property
+    def model(self):
+        return get_model(self.model_name)
+
+    def rk4_settings(self, overrides: dict[str, Any] | None = None) -> RK4Settings:
+        s = SolverConfig(**{**asdict(self.solver), **(overrides or {})})
+        return RK4Settings(steps_per_period=s.steps_per_period, transient_periods=s.transient_periods,
+                           kept_periods=s.kept_periods, divergence_bound=s.divergence_bound,
+                           max_local_maxima=s.local_maxima_per_period)
+
+    def estimated_store_bytes(self) -> int:
+        n_state = len(self.model.states)
+        per_point = self.solver.kept_periods * (n_state + 2 + self.solver.local_maxima_per_period) + 2
+        series = len(self.series_points) * self.solver.kept_periods * self.solver.steps_per_period * n_state
+        return 8 * (self.grid.size * per_point + series)
+
+    def estimated_task_bytes(self) -> int:
+        """Peak working memory of one task: tables, step buffer and outputs of one chunk."""
+        lanes = math.prod(self.grid.chunk_shape)
+        steps = self.solver.steps_per_period + 2
+        n_state = len(self.model.states)
+        tables = steps * 3 * 4 * lanes
+        outputs = self.solver.kept_periods * (n_state + 2 + self.solver.local_maxima_per_period) * lanes
+        return 8 * (tables + 2 * outputs)
+
+
+def make_plan(cfg: Config) -> StudyPlan:
+    """Validate everything in ``cfg`` that defines the study and build its plan."""
+    validate_settings(cfg)
+    try:
+        model = get_model(cfg.model.name)
+    except KeyError as exc:
+        raise ConfigError(f"model.name: {exc.args[0]}") from None
+    try:
+        fixed = model.validate(dict(cfg.model.params))
+    except ParameterError as exc:
+        raise ConfigError(str(exc)) from None
+    params = {**model.params.defaults(), **fixed}
+    initial = _initial_state(cfg, model)
+    grid = build_grid(cfg.study, model, cfg.solver, cfg.chunk_points)
+    _check_combinations(model, params, grid)
+    series = tuple(_series_point(i, point, grid) for i, point in enumerate(cfg.study.series))
+    if len(set(series)) != len(series):
+        raise ConfigError("study.series names the same grid point twice: allowed distinct points")
+    hashed = {
+        "model": {"name": model.name, "params": _jsonable(params), "initial_state": list(initial)},
+        "study": {"axes": _jsonable({a.name: {"param": a.param, "values": list(a.values), "cases": a.cases}
+                                     for a in grid.axes}),
+                  "series": [list(p) for p in series]},
+        "solver": asdict(cfg.solver),
+    }
+    digest = hashlib.sha256(json.dumps(hashed, sort_keys=True).encode()).hexdigest()
+    resolved = {"model": {"name": model.name, "params": _jsonable(params),
+                          "initial_state": dict(zip(model.state_names, initial))},
+                "study": _jsonable(asdict(cfg.study)), "solver": asdict(cfg.solver)}
+    return StudyPlan(cfg.study.name, model.name, params, initial, grid, cfg.solver, series,
+                     yaml.safe_dump(resolved, sort_keys=False), digest)
+
+
+def _initial_state(cfg: Config, model) -> tuple[float, ...]:
+    names = model.state_names
+    unknown = set(cfg.model.initial_state) - set(names)
+    if unknown:
+        raise ConfigError(f"model.initial_state.{sorted(unknown)[0]} is not a state of model {model.name!r}: "
+                          f"allowed {', '.join(names)}")
+    values = []
+    for name in names:
+        v = cfg.model.initial_state.get(name, 0.0)
+        if not math.isfinite(v):
+            raise ConfigError(f"model.initial_state.{name} = {v} is out of range: allowed a finite number")
+        values.append(float(v))
+    return tuple(values)
+
+
+def _check_combinations(model, params: dict[str, Any], grid: Grid) -> None:
+    """Cross-parameter checks (e.g. stiffness harmonics) on every chunk's actual combinations."""
+    for chunk in grid.chunks():
+        values, _ = grid.lane_values(chunk.region)
+        try:
+            model.lane_arrays({**params, **values})
+        except ParameterError as exc:
+            raise ConfigError(str(exc)) from None
+
+
+def _series_point(i: int, point: dict[str, Any], grid: Grid) -> tuple[int, ...]:
+    key = f"study.series[{i}]"
+    unknown = set(point) - set(grid.dims)
+    if unknown:
+        raise ConfigError(f"{key}.{sorted(unknown)[0]} is not a grid axis: allowed {', '.join(grid.dims)}")
+    index = []
+    for axis in grid.axes:
+        if axis.name not in point:
+            if len(axis) == 1:
+                index.append(0)
+                continue
+            raise ConfigError(f"{key}.{axis.name} is required: the axis has {len(axis)} values")
+        value = point[axis.name]
+        if axis.cases is not None:
+            if value not in axis.values:
+                raise ConfigError(f"{key}.{axis.name} = {value!r} is not a case: allowed {', '.join(axis.values)}")
+            index.append(axis.values.index(value))
+            continue
+        values = np.asarray(axis.values, dtype=float)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}.{axis.name} = {value!r} is not a number")
+        span = values.max() - values.min()
+        step = span / max(len(values) - 1, 1)
+        if not (values.min() - 0.5 * step <= value <= values.max() + 0.5 * step):
+            raise ConfigError(f"{key}.{axis.name} = {value} is outside the sweep: allowed "
+                              f"[{values.min():g}, {values.max():g}]")
+        index.append(int(np.abs(values - value).argmin()))
+    return tuple(index)
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj

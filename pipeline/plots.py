@@ -1,0 +1,210 @@
+"""Post-processing: figures drawn from the store, streamed so their cost does not grow with it.
+
+Bifurcation diagrams are 2-D histograms of the Poincare samples (frequency bin x displacement bin),
+accumulated block by block over the frequency axis and drawn as a raster image; period maps read
+one panel of the (small, integer) ``period`` variable at a time.
+"""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm  # noqa: E402
+
+from pipeline.config import PlotConfig  # noqa: E402
+from pipeline.plan import StudyPlan  # noqa: E402
+
+_BLOCK_POINTS = 65536  # Poincare rows per histogram block: bounds memory at any grid size
+# a single sample must stay visible: the density scale starts at mid-grey
+_DENSITY = ListedColormap(plt.get_cmap("Greys")(np.linspace(0.55, 1.0, 256)))
+
+
+def _label(plan: StudyPlan, axis) -> str:
+    if axis.param and axis.param in plan.model.params:
+        decl = plan.model.params[axis.param]
+        unit = "" if decl.units in ("1", "") else f" [{decl.units}]"
+        return f"{decl.symbol or axis.param}  ({decl.long_name}){unit}"
+    return axis.name
+
+
+def _format(name: str, value) -> str:
+    return f"{name} = {value:.6g}" if isinstance(value, (float, np.floating)) else f"{name} = {value}"
+
+
+def _panel_title(ds: xr.Dataset, dims: tuple[str, ...], index: tuple[int, ...], plan: StudyPlan) -> str:
+    parts = []
+    for dim, i in zip(dims, index):
+        axis = next(a for a in plan.grid.axes if a.name == dim)
+        value = ds[dim].values[i]
+        if axis.param and axis.param in plan.model.params:
+            parts.append(f"{plan.model.params[axis.param].symbol or axis.param} = {value:g}")
+        else:
+            parts.append(f"{dim} = {value}")
+    return ", ".join(parts)
+
+
+def _frequency_axis(plan: StudyPlan, plots: PlotConfig):
+    name = plots.bifurcation_axis
+    for axis in plan.grid.axes:
+        if (name and axis.name == name) or (not name and axis.param == plan.model.frequency):
+            return axis
+    return None
+
+
+def _panels(ds: xr.Dataset, plan: StudyPlan, exclude: tuple[str, ...]):
+    dims = tuple(d for d in plan.grid.dims if d not in exclude)
+    return dims, list(itertools.product(*(range(ds.sizes[d]) for d in dims)))
+
+
+def _layout(n: int, rows_hint: int):
+    rows = rows_hint if 1 < rows_hint <= n and n % rows_hint == 0 else int(np.ceil(np.sqrt(n)))
+    cols = int(np.ceil(n / rows))
+    return rows, cols
+
+
+def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path) -> Path | None:
+    faxis = _frequency_axis(plan, plots)
+    if faxis is None:
+        return None
+    obs = plan.model.state_names[plan.model.observable]
+    x = ds["poincare"].sel(state=obs)
+    dims, panels = _panels(ds, plan, (faxis.name,))
+    freq = ds[faxis.name].values.astype(float)
+    n_freq = freq.size
+    edges_f = _frequency_edges(freq, plots.max_frequency_bins)
+    rows, cols = _layout(len(panels), ds.sizes[dims[0]] if dims else 1)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False, sharex=True)
+    step = max(1, _BLOCK_POINTS // max(ds.sizes["cycle"], 1))
+    for ax, index in zip(axes.flat, panels):
+        panel = x.isel(dict(zip(dims, index))).transpose(faxis.name, "cycle")
+        lo, hi = (float(v) for v in (panel.min().compute(), panel.max().compute()))
+        if not np.isfinite(lo):
+            ax.set_title(_panel_title(ds, dims, index, plan) + " (no data)", fontsize=8)
+            continue
+        pad = 0.02 * (hi - lo) or 0.5
+        edges_x = np.linspace(lo - pad, hi + pad, plots.x_bins + 1)
+        hist = np.zeros((edges_f.size - 1, edges_x.size - 1))
+        for start in range(0, n_freq, step):
+            block = panel.isel({faxis.name: slice(start, start + step)}).values
+            f_rep = np.repeat(freq[start:start + step], block.shape[1])
+            keep = np.isfinite(block.ravel())
+            hist += np.histogram2d(f_rep[keep], block.ravel()[keep], bins=(edges_f, edges_x))[0]
+        masked = np.ma.masked_equal(hist.T, 0)
+        ax.pcolormesh(edges_f, edges_x, masked, cmap=_DENSITY, norm=LogNorm(vmin=1, vmax=max(hist.max(), 2)),
+                      rasterized=True, shading="flat")
+        ax.set_title(_panel_title(ds, dims, index, plan), fontsize=8)
+        ax.set_ylabel(f"Poincare {obs}", fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in axes.flat[len(panels):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel(_label(plan, faxis), fontsize=8)
+    fig.suptitle(f"{plan.study}: bifurcation diagrams (stroboscopic samples, {ds.sizes['cycle']} periods per point)",
+                 fontsize=10)
+    fig.tight_layout()
+    path = out / "bifurcation.png"
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
+def _frequency_edges(freq: np.ndarray, max_bins: int) -> np.ndarray:
+    """One bin per swept value when they are few enough, else ``max_bins`` uniform bins."""
+    if freq.size == 1:
+        return np.array([freq[0] - 0.5, freq[0] + 0.5])
+    order = np.sort(freq)
+    if freq.size <= max_bins:
+        mid = 0.5 * (order[1:] + order[:-1])
+        return np.concatenate([[2 * order[0] - mid[0]], mid, [2 * order[-1] - mid[-1]]])
+    return np.linspace(order[0], order[-1], max_bins + 1)
+
+
+def period_map_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path) -> Path | None:
+    numeric = [a for a in plan.grid.axes if a.cases is None and len(a) > 1]
+    if plots.period_map_axes:
+        chosen = [a for name in plots.period_map_axes for a in numeric if a.name == name]
+    else:
+        faxis = _frequency_axis(plan, plots)
+        chosen = ([faxis] if faxis in numeric else []) + [a for a in numeric if a is not faxis]
+    if len(chosen) < 2:
+        return None
+    xa, ya = chosen[0], chosen[1]
+    dims, panels = _panels(ds, plan, (xa.name, ya.name))
+    max_period = plan.solver.max_period
+    colours = ["black", "lightgrey"] + [plt.get_cmap("turbo")(v) for v in np.linspace(0.05, 0.95, max_period)]
+    cmap = ListedColormap(colours)
+    norm = BoundaryNorm(np.arange(-1.5, max_period + 1), cmap.N)
+    rows, cols = _layout(len(panels), ds.sizes[dims[0]] if dims else 1)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.8 * cols, 3.4 * rows), squeeze=False, layout="constrained")
+    mesh = None
+    for ax, index in zip(axes.flat, panels):
+        period = ds["period"].isel(dict(zip(dims, index))).transpose(ya.name, xa.name).values
+        period = np.where(period < -1, -1, period)  # not computed shows as no motion classified
+        mesh = ax.pcolormesh(_frequency_edges(ds[xa.name].values, 10**9), _frequency_edges(ds[ya.name].values, 10**9),
+                             period, cmap=cmap, norm=norm, rasterized=True, shading="flat")
+        ax.set_title(_panel_title(ds, dims, index, plan), fontsize=8)
+        ax.set_xlabel(_label(plan, xa), fontsize=8)
+        ax.set_ylabel(_label(plan, ya), fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in axes.flat[len(panels):]:
+        ax.set_visible(False)
+    ticks = [-1, 0] + list(range(1, max_period + 1))
+    bar = fig.colorbar(mesh, ax=axes, ticks=ticks, shrink=0.9)
+    bar.ax.set_yticklabels(["diverged", "not periodic"] + [str(t) for t in ticks[2:]], fontsize=6)
+    bar.set_label("period (forcing periods)", fontsize=8)
+    fig.suptitle(f"{plan.study}: period map", fontsize=10)
+    path = out / "period_map.png"
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
+def series_figure(ds: xr.Dataset, plan: StudyPlan, out: Path) -> Path | None:
+    """Phase portrait with Poincare points and amplitude spectrum at each series point."""
+    if "series" not in ds:
+        return None
+    obs, rate = plan.model.state_names[plan.model.observable], plan.model.state_names[plan.model.rate]
+    n = ds.sizes["series_point"]
+    fig, axes = plt.subplots(n, 2, figsize=(9, 3.0 * n), squeeze=False)
+    per_period = plan.solver.steps_per_period
+    for i in range(n):
+        s = ds["series"].isel(series_point=i)
+        xs, vs = s.sel(state=obs).values, s.sel(state=rate).values
+        title = ", ".join(_format(a.name, ds[f"series_{a.name}"].values[i]) for a in plan.grid.axes)
+        ax = axes[i, 0]
+        ax.plot(xs, vs, lw=0.4, color="tab:blue")
+        ax.plot(xs[per_period - 1::per_period], vs[per_period - 1::per_period], ".", ms=3, color="tab:red",
+                label="Poincare")
+        ax.set_xlabel(obs)
+        ax.set_ylabel(rate)
+        ax.set_title(title, fontsize=8)
+        ax.legend(fontsize=7)
+        spectrum = np.abs(np.fft.rfft((xs - xs.mean()) * np.hanning(xs.size))) * 2 / xs.size
+        harmonic = np.fft.rfftfreq(xs.size, d=1.0 / per_period)  # in multiples of the forcing frequency
+        ax = axes[i, 1]
+        ax.semilogy(harmonic, spectrum + 1e-16, lw=0.6)
+        ax.set_xlim(0, min(6, harmonic[-1]))
+        ax.set_xlabel("frequency / forcing frequency")
+        ax.set_ylabel(f"|X| of {obs}")
+    fig.tight_layout()
+    path = out / "series.png"
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig) -> list[Path]:
+    """Draw every figure the study's grid supports into ``<study dir>/figures``."""
+    out = store.parent / "figures"
+    out.mkdir(exist_ok=True)
+    with xr.open_zarr(store) as ds:
+        made = [bifurcation_figure(ds, plan, plots, out), period_map_figure(ds, plan, plots, out),
+                series_figure(ds, plan, out)]
+    return [p for p in made if p is not None]

@@ -1,0 +1,87 @@
+"""Run a study: plan, store, distributed integration of the pending chunks, post-processing."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from pathlib import Path
+
+import psutil
+
+from pipeline.config import Config, ConfigError, check_writable, store_path
+from pipeline.executor import open_client
+from pipeline.plan import StudyPlan, make_plan
+from pipeline.store import create_or_open, done_mask
+from pipeline.tasks import run_chunk, task_key
+
+log = logging.getLogger("pipeline")
+
+
+def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
+    """Every check that can refuse the run, with nothing created yet."""
+    plan = make_plan(cfg)
+    path = store_path(cfg)
+    if cfg.stage == "plot":
+        if not path.exists():
+            raise ConfigError(f"stage = 'plot' needs a store, and {path} does not exist: run stage=run first")
+        return plan, path
+    if not path.exists():
+        check_writable(path.parent, plan.estimated_store_bytes())
+    workers = (cfg.executor.n_workers or psutil.cpu_count()) * cfg.executor.threads_per_worker
+    need = plan.estimated_task_bytes() * (workers if cfg.executor.kind == "local" else 1)
+    available = psutil.virtual_memory().available
+    if need > 0.8 * available:
+        raise ConfigError(f"chunk_points = {cfg.chunk_points} needs about {need / 2**30:.1f} GiB of task memory but "
+                          f"{available / 2**30:.1f} GiB is available: allowed a smaller chunk_points")
+    return plan, path
+
+
+def run_study(cfg: Config) -> Path:
+    """Run (or resume) the study ``cfg`` describes and draw its figures; return the store path."""
+    plan, path = prepare(cfg)
+    if cfg.stage in ("all", "run"):
+        existed = path.exists()
+        plan = create_or_open(path, plan)
+        pending = [cid for cid, done in enumerate(done_mask(path)) if not done]
+        log.info("study %s: %d points in %d chunks of %s, %d pending, store %s", plan.study, plan.grid.size,
+                 plan.grid.n_chunks, "x".join(map(str, plan.grid.chunk_shape)), len(pending), path)
+        if not pending:
+            log.info("study %s is complete: nothing to compute", plan.study)
+            if existed and cfg.stage == "all" and (path.parent / "figures").exists():
+                return path
+        else:
+            compute(cfg, plan, path, pending)
+    if cfg.stage in ("all", "plot"):
+        from pipeline.plots import make_figures
+
+        for figure in make_figures(path, plan, cfg.study.plots):
+            log.info("figure %s", figure)
+    return path
+
+
+def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int]) -> None:
+    """Integrate the pending chunks on the configured Dask cluster, with a progress bar."""
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    start = time.perf_counter()
+    failed = []
+    with open_client(cfg.executor) as client:
+        plan_future = client.scatter(plan, broadcast=True)
+        futures = [client.submit(run_chunk, plan_future, str(path), cid, key=task_key(plan, cid), retries=2,
+                                 pure=False) for cid in pending]
+        total = plan.grid.n_chunks
+        with tqdm(total=total, initial=total - len(pending), unit="chunk", desc=plan.study,
+                  disable=not cfg.progress, smoothing=0.1) as bar:
+            for future in as_completed(futures):
+                if future.status == "error":
+                    failed.append((future.key, future.exception()))
+                bar.update(1)
+    elapsed = time.perf_counter() - start
+    log.info("computed %d chunks (%d points) in %.1f s", len(pending) - len(failed),
+             math.prod(plan.grid.chunk_shape) * (len(pending) - len(failed)), elapsed)
+    if failed:
+        key, exc = failed[0]
+        raise RuntimeError(f"{len(failed)} chunk(s) failed after retries (first: {key}: {exc!r}); finished "
+                           "chunks are kept, run the same command again to retry the rest")

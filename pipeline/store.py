@@ -1,0 +1,192 @@
+"""The study's zarr v3 store: template, region writes, done records, config check.
+
+Layout (readable with plain ``xarray.open_zarr``):
+
+* one variable per recorded quantity over the grid dimensions (plus ``cycle``, ``state`` and
+  ``peak`` where needed), chunked exactly as the tasks cut the grid;
+* ``series`` over ``(series_point, sample, state)`` with one zarr chunk per series point, so the
+  task owning a point is the only writer of its chunk;
+* a ``_pipeline`` group (invisible to xarray) holding the per-chunk ``done`` record and a write
+  count. A chunk is marked done only after all its data is written.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import dask.array as da
+import numpy as np
+import xarray as xr
+import zarr
+
+from gearmodels.periodicity import DIVERGED, NOT_PERIODIC
+from pipeline.config import ConfigError
+from pipeline.plan import HASHED_KEYS, StudyPlan
+from pipeline.provenance import provenance
+
+BOOKKEEPING = "_pipeline"
+NOT_COMPUTED = -2  # fill of the integer variables until their chunk is written
+#: attrs that differ between two otherwise identical stores
+VOLATILE_ATTRS = ("created", "git_commit", "versions", "project_version")
+
+
+def _grid_coords(plan: StudyPlan) -> dict:
+    model = plan.model
+    coords = {}
+    for axis in plan.grid.axes:
+        if axis.cases is not None:
+            coords[axis.name] = (axis.name, np.array(axis.values, dtype=str), {"long_name": f"{axis.name} (named case)"})
+            for name in axis.bundled_params:
+                column = [axis.cases[c].get(name, plan.params[name]) for c in axis.values]
+                if all(isinstance(v, (int, float)) or v is None for v in column):
+                    decl = model.params[name]
+                    coords[name] = (axis.name, np.array(column, dtype=float),
+                                    {"long_name": decl.long_name, "units": decl.units})
+        elif axis.param.startswith("solver."):
+            coords[axis.name] = (axis.name, np.array(axis.values), {"long_name": f"solver setting {axis.param}",
+                                                                     "units": "1"})
+        else:
+            decl = model.params[axis.param]
+            coords[axis.name] = (axis.name, np.array(axis.values, dtype=float),
+                                 {"long_name": decl.long_name, "units": decl.units, "parameter": axis.param})
+    return coords
+
+
+def build_template(plan: StudyPlan) -> xr.Dataset:
+    """The empty dataset every chunk fills: coordinates, attrs and lazily-filled variables."""
+    grid, solver, model = plan.grid, plan.solver, plan.model
+    dims, shape, chunks = grid.dims, grid.shape, grid.chunk_shape
+    kept, n_state = solver.kept_periods, len(model.states)
+    obs = model.states[model.observable]
+
+    def empty(extra_shape=(), dtype=float, fill=np.nan):
+        return da.full(shape + extra_shape, fill, dtype=dtype, chunks=chunks + extra_shape)
+
+    variables = {
+        "poincare": (dims + ("cycle", "state"), empty((kept, n_state)),
+                     {"long_name": "stroboscopic Poincare sample: state at tau = 2 pi n / Omega", "units": "1"}),
+        "x_max": (dims + ("cycle",), empty((kept,)),
+                  {"long_name": f"per-period maximum of {obs.name} ({obs.long_name})", "units": obs.units}),
+        "x_min": (dims + ("cycle",), empty((kept,)),
+                  {"long_name": f"per-period minimum of {obs.name} ({obs.long_name})", "units": obs.units}),
+        "period": (dims, empty(dtype=np.int16, fill=NOT_COMPUTED),
+                   {"long_name": "detected period of the stroboscopic samples (forcing periods)", "units": "1",
+                    "flag_values": [NOT_COMPUTED, DIVERGED, NOT_PERIODIC],
+                    "flag_meanings": "not_computed diverged not_periodic",
+                    "comment": f"n >= 1: period-n, up to solver.max_period = {solver.max_period}"}),
+        "status": (dims, empty(dtype=np.int8, fill=NOT_COMPUTED),
+                   {"long_name": "integration status", "units": "1", "flag_values": [NOT_COMPUTED, 0, 1],
+                    "flag_meanings": "not_computed ok diverged",
+                    "comment": f"diverged: state non-finite or beyond solver.divergence_bound = {solver.divergence_bound:g}"}),
+    }
+    if solver.local_maxima_per_period:
+        variables["local_maxima"] = (
+            dims + ("cycle", "peak"), empty((kept, solver.local_maxima_per_period)),
+            {"long_name": f"local maxima of {obs.name} within each period (NaN-padded)", "units": obs.units})
+    coords = _grid_coords(plan)
+    coords["cycle"] = ("cycle", np.arange(kept), {"long_name": "kept forcing period, counted after the transient"})
+    coords["state"] = ("state", np.array(model.state_names, dtype=str),
+                       {"long_name": "state component: " + "; ".join(f"{s.name} = {s.long_name}" for s in model.states)})
+    if solver.local_maxima_per_period:
+        coords["peak"] = ("peak", np.arange(solver.local_maxima_per_period), {"long_name": "local maximum index"})
+    if plan.series_points:
+        variables["series"], series_coords = _series_template(plan)
+        coords.update(series_coords)
+    ds = xr.Dataset({k: xr.Variable(*v) for k, v in variables.items()},
+                    coords={k: xr.Variable(*v) for k, v in coords.items()})
+    ds.attrs.update(
+        title=f"gear-dynamics study {plan.study!r} on model {model.name!r}",
+        study=plan.study, model=model.name, model_description=model.description, model_source=model.source,
+        model_params=json.dumps({k: v for k, v in plan.params.items() if k not in grid.swept_params}), config_yaml=plan.config_yaml, config_hash=plan.config_hash,
+        config_hash_covers=list(HASHED_KEYS), chunk_shape=list(grid.chunk_shape), **provenance(),
+    )
+    return ds
+
+
+def _series_template(plan: StudyPlan):
+    n_samples = plan.solver.kept_periods * plan.solver.steps_per_period
+    n_state = len(plan.model.states)
+    n_series = len(plan.series_points)
+    data = da.full((n_series, n_samples, n_state), np.nan, chunks=(1, n_samples, n_state))
+    phase = np.arange(n_samples) / plan.solver.steps_per_period
+    coords = {"series_point": ("series_point", np.arange(n_series), {"long_name": "time-series point index"}),
+              "sample_phase": ("sample", phase, {"long_name": "time after the transient in forcing periods",
+                                                 "units": "forcing periods"})}
+    omega = []
+    for axis_i, axis in enumerate(plan.grid.axes):
+        picked = [axis.values[p[axis_i]] for p in plan.series_points]
+        coords[f"series_{axis.name}"] = ("series_point", np.array(picked, dtype=str if axis.cases else float),
+                                         {"long_name": f"{axis.name} of the time-series point"})
+        if axis.param == plan.model.frequency:
+            omega = np.array(picked, dtype=float)
+    if len(omega) == 0:
+        omega = np.full(n_series, float(plan.params[plan.model.frequency]))
+    coords["tau"] = (("series_point", "sample"), phase[None, :] * 2 * np.pi / omega[:, None],
+                     {"long_name": "dimensionless time after the transient", "units": "1"})
+    variable = (("series_point", "sample", "state"), data,
+                {"long_name": "state time series over the kept periods at the study's series points", "units": "1"})
+    return variable, coords
+
+
+def create_or_open(path: Path, plan: StudyPlan) -> StudyPlan:
+    """Create the store from the template, or check an existing one against the plan.
+
+    An existing store keeps its own chunking (the returned plan adopts it); one made from a
+    different config hash is refused.
+    """
+    if path.exists():
+        try:
+            attrs = zarr.open_group(str(path), mode="r").attrs.asdict()
+        except Exception as exc:  # a directory that is not a readable store
+            raise ConfigError(f"{path} exists but is not a readable zarr store ({type(exc).__name__}): "
+                              "move it away or choose another results_root") from None
+        if attrs.get("config_hash") != plan.config_hash:
+            raise ConfigError(
+                f"store {path} was made from a different config (hash {str(attrs.get('config_hash'))[:12]}, "
+                f"this run {plan.config_hash[:12]}): allowed the same model, grid and solver settings, "
+                "or another study.name / results_root")
+        return replace(plan, grid=replace(plan.grid, chunk_shape=tuple(attrs["chunk_shape"])))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    template = build_template(plan)
+    staging = path.with_name(path.name + ".creating")
+    shutil.rmtree(staging, ignore_errors=True)
+    encoding = {name: {"fill_value": NOT_COMPUTED} for name in ("period", "status")}
+    template.to_zarr(str(staging), compute=False, mode="w-", zarr_format=3, consolidated=False, encoding=encoding)
+    group = zarr.open_group(str(staging), mode="r+")
+    book = group.create_group(BOOKKEEPING)
+    n_chunks = plan.grid.n_chunks
+    book.create_array("done", shape=(n_chunks,), chunks=(1,), dtype=bool, fill_value=False)
+    book.create_array("writes", shape=(n_chunks,), chunks=(1,), dtype=np.int32, fill_value=0)
+    zarr.consolidate_metadata(str(staging))
+    staging.rename(path)  # a half-made template is never mistaken for a store
+    return plan
+
+
+def _open(path: Path):
+    return zarr.open_group(str(path), mode="r+", zarr_format=3)
+
+
+def done_mask(path: Path) -> np.ndarray:
+    return np.asarray(_open(path)[BOOKKEEPING]["done"][:], dtype=bool)
+
+
+def write_counts(path: Path) -> np.ndarray:
+    return np.asarray(_open(path)[BOOKKEEPING]["writes"][:])
+
+
+def write_chunk(path: Path, chunk_id: int, region: tuple[slice, ...], data: dict[str, np.ndarray],
+                series: dict[int, np.ndarray]) -> None:
+    """Write one chunk's region of every gridded variable and its series points, then mark it
+    done. Chunks holding only the fill value are written too, so data presence is decidable."""
+    group = _open(path)
+    for name, values in data.items():
+        array = group[name].with_config({"write_empty_chunks": True})
+        array[region + (slice(None),) * (values.ndim - len(region))] = values
+    for slot, values in series.items():
+        group["series"].with_config({"write_empty_chunks": True})[slot] = values
+    book = group[BOOKKEEPING]
+    book["writes"][chunk_id] = int(book["writes"][chunk_id]) + 1
+    book["done"][chunk_id] = True

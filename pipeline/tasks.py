@@ -1,0 +1,61 @@
+"""The unit of distributed work: integrate one chunk of the grid and write its region."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from gearmodels import detect_period, integrate_lanes
+from pipeline.plan import StudyPlan
+from pipeline.store import write_chunk
+
+
+def task_key(plan: StudyPlan, chunk_id: int) -> str:
+    """Deterministic Dask key: the same chunk of the same config is always the same task."""
+    return f"chunk-{plan.config_hash[:16]}-{chunk_id}"
+
+
+def compute_chunk(plan: StudyPlan, chunk_id: int) -> tuple[dict[str, np.ndarray], dict[int, np.ndarray]]:
+    """Integrate every point of one chunk; return gridded outputs shaped like its region and the
+    time series of the study's series points that fall in it (keyed by series slot)."""
+    grid = plan.grid
+    chunk = grid.chunk(chunk_id)
+    values, solver_values = grid.lane_values(chunk.region)
+    # solver-setting axes have chunk size 1, so a chunk holds a single value of each
+    settings = plan.rk4_settings({k: v[0].item() for k, v in solver_values.items()})
+    lanes_of_series = {}
+    for slot, point in enumerate(plan.series_points):
+        local = tuple(i - s.start for i, s in zip(point, chunk.region))
+        if all(0 <= i < n for i, n in zip(local, chunk.shape)):
+            lanes_of_series[slot] = int(np.ravel_multi_index(local, chunk.shape))
+    out = integrate_lanes(plan.model, {**plan.params, **values}, settings,
+                          np.asarray(plan.initial_state), series_lanes=list(lanes_of_series.values()))
+    obs = plan.model.observable
+    solver = plan.solver
+    period = detect_period(out.poincare[:, :, obs], out.x_max, out.x_min, solver.max_period,
+                           rtol=settings_value(solver_values, "period_rtol", solver.period_rtol),
+                           atol=settings_value(solver_values, "period_atol", solver.period_atol))
+    shape = chunk.shape
+    data = {
+        "poincare": out.poincare.reshape(shape + out.poincare.shape[1:]),
+        "x_max": out.x_max.reshape(shape + out.x_max.shape[1:]),
+        "x_min": out.x_min.reshape(shape + out.x_min.shape[1:]),
+        "period": period.reshape(shape),
+        "status": out.status.reshape(shape),
+    }
+    if solver.local_maxima_per_period:
+        data["local_maxima"] = out.local_maxima.reshape(shape + out.local_maxima.shape[1:])
+    series = {slot: out.series[i] for i, slot in enumerate(lanes_of_series)}
+    return data, series
+
+
+def settings_value(solver_values: dict, name: str, default: float) -> float:
+    return float(solver_values[name][0]) if name in solver_values else default
+
+
+def run_chunk(plan: StudyPlan, store: str, chunk_id: int) -> int:
+    """Dask task: compute one chunk, write its region and mark it done. Returns the chunk id."""
+    data, series = compute_chunk(plan, chunk_id)
+    write_chunk(Path(store), chunk_id, plan.grid.chunk(chunk_id).region, data, series)
+    return chunk_id

@@ -50,7 +50,8 @@ def preflight(overrides: list[str]) -> None:
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             cfg = compose(config_name="config", overrides=overrides)
     except MissingConfigException as exc:
-        options = f": allowed {', '.join(sorted(exc.options))}" if exc.options else ""
+        shown = sorted(o for o in exc.options or () if not o.endswith("_defaults"))
+        options = f": allowed {', '.join(shown)}" if shown else ""
         _fail(f"{exc.missing_cfg_file or one_line(exc)} does not exist{options}")
     except Exception as exc:  # Hydra's override and composition errors
         _fail(one_line(exc))

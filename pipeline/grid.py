@@ -199,8 +199,9 @@ def _build_axis(name: str, spec, key: str, model: Model, solver: SolverConfig) -
     decl = model.params[spec.param]
     if not isinstance(decl, Param):
         raise ConfigError(f"{key}.param = {spec.param!r} is not a scalar parameter: sweep it through cases instead")
+    where = "linspace point" if spec.linspace is not None else "values"
     try:
-        checked = tuple(decl.check(v, f"{key}.values[{i}]") for i, v in enumerate(values))
+        checked = tuple(decl.check(v, f"{key}.{where}[{i}]") for i, v in enumerate(values))
     except ParameterError as exc:
         raise ConfigError(str(exc)) from None
     return Axis(name, checked, param=spec.param)

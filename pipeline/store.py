@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -38,7 +39,7 @@ def _grid_coords(plan: StudyPlan) -> dict:
     coords = {}
     for axis in plan.grid.axes:
         if axis.cases is not None:
-            coords[axis.name] = (axis.name, np.array(axis.values, dtype=str), {"long_name": f"{axis.name} (named case)"})
+            coords[axis.name] = (axis.name, np.array(axis.values, dtype=object), {"long_name": f"{axis.name} (named case)"})
             for name in axis.bundled_params:
                 column = [axis.cases[c].get(name, plan.params[name]) for c in axis.values]
                 if all(isinstance(v, (int, float)) or v is None for v in column):
@@ -88,7 +89,7 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
             {"long_name": f"local maxima of {obs.name} within each period (NaN-padded)", "units": obs.units})
     coords = _grid_coords(plan)
     coords["cycle"] = ("cycle", np.arange(kept), {"long_name": "kept forcing period, counted after the transient"})
-    coords["state"] = ("state", np.array(model.state_names, dtype=str),
+    coords["state"] = ("state", np.array(model.state_names, dtype=object),
                        {"long_name": "state component: " + "; ".join(f"{s.name} = {s.long_name}" for s in model.states)})
     if solver.local_maxima_per_period:
         coords["peak"] = ("peak", np.arange(solver.local_maxima_per_period), {"long_name": "local maximum index"})
@@ -118,7 +119,7 @@ def _series_template(plan: StudyPlan):
     omega = []
     for axis_i, axis in enumerate(plan.grid.axes):
         picked = [axis.values[p[axis_i]] for p in plan.series_points]
-        coords[f"series_{axis.name}"] = ("series_point", np.array(picked, dtype=str if axis.cases else float),
+        coords[f"series_{axis.name}"] = ("series_point", np.array(picked, dtype=object if axis.cases else float),
                                          {"long_name": f"{axis.name} of the time-series point"})
         if axis.param == plan.model.frequency:
             omega = np.array(picked, dtype=float)
@@ -160,7 +161,10 @@ def create_or_open(path: Path, plan: StudyPlan) -> StudyPlan:
     n_chunks = plan.grid.n_chunks
     book.create_array("done", shape=(n_chunks,), chunks=(1,), dtype=bool, fill_value=False)
     book.create_array("writes", shape=(n_chunks,), chunks=(1,), dtype=np.int32, fill_value=0)
-    zarr.consolidate_metadata(str(staging))
+    with warnings.catch_warnings():
+        # consolidated metadata is what lets plain xarray.open_zarr open the store without a warning
+        warnings.filterwarnings("ignore", "Consolidated metadata", category=UserWarning)
+        zarr.consolidate_metadata(str(staging))
     staging.rename(path)  # a half-made template is never mistaken for a store
     return plan
 

@@ -1,0 +1,46 @@
+"""Grid -> chunk -> region mapping."""
+
+import numpy as np
+import pytest
+
+from gearmodels import get_model
+from pipeline.config import AxisConfig, SolverConfig, StudyConfig
+from pipeline.grid import auto_chunk_shape, build_grid
+
+SDOF = get_model("sdof")
+
+
+def study(n_case, n_xi, n_omega):
+    return StudyConfig(axes={
+        "load_case": AxisConfig(cases={f"c{i}": {"force_ratio": 0.5 + i} for i in range(n_case)}),
+        "damping": AxisConfig(param="xi", values=[0.01 * (i + 1) for i in range(n_xi)]),
+        "frequency": AxisConfig(param="Omega", linspace=[0.1, 2.0, n_omega]),
+    })
+
+
+@pytest.mark.parametrize("shape, chunk_points", [((2, 4, 37), 16), ((3, 1, 5), 7), ((1, 5, 1), 2), ((2, 3, 11), 1000)])
+def test_chunks_cover_every_point_exactly_once_with_the_right_values(shape, chunk_points):
+    grid = build_grid(study(*shape), SDOF, SolverConfig(), chunk_points)
+    cover = np.zeros(shape, dtype=int)
+    xi = np.full(shape, np.nan)
+    omega = np.full(shape, np.nan)
+    ratio = np.full(shape, np.nan)
+    for chunk in grid.chunks():
+        assert np.prod(chunk.shape) <= max(chunk_points, 1)
+        cover[chunk.region] += 1
+        values, _ = grid.lane_values(chunk.region)
+        xi[chunk.region] = values["xi"].reshape(chunk.shape)
+        omega[chunk.region] = values["Omega"].reshape(chunk.shape)
+        ratio[chunk.region] = values["force_ratio"].reshape(chunk.shape)
+    assert (cover == 1).all()
+    assert grid.n_chunks == len(grid.chunks())
+    i, j, k = np.indices(shape)
+    np.testing.assert_array_equal(xi, 0.01 * (j + 1))
+    np.testing.assert_array_equal(omega, np.linspace(0.1, 2.0, shape[2])[k])
+    np.testing.assert_array_equal(ratio, 0.5 + i)
+
+
+def test_auto_chunk_shape_fills_the_fastest_axis_first_and_keeps_unit_axes():
+    assert auto_chunk_shape((2, 4, 2000), 4096, set()) == (1, 2, 2000)
+    assert auto_chunk_shape((2, 4, 2000), 500, set()) == (1, 1, 500)
+    assert auto_chunk_shape((3, 8, 10), 1000, {0}) == (1, 8, 10)

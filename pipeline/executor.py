@@ -16,6 +16,11 @@ def open_client(cfg: ExecutorConfig):
     """Yield a ``distributed.Client``; a LocalCluster it started is closed on exit."""
     from distributed import Client, LocalCluster
 
+    # distributed sets INFO on its own loggers at import; its chatter drowns the progress bar
+    for name in list(logging.root.manager.loggerDict):
+        if name.startswith("distributed"):
+            logging.getLogger(name).setLevel(logging.WARNING)
+
     if cfg.kind == "distributed":
         client = Client(cfg.address, timeout="30s")
         cluster = None

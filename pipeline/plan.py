@@ -10,7 +10,6 @@ import hashlib
 import json
 import math
 from dataclasses import asdict, dataclass
-from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -39,8 +38,10 @@ class StudyPlan:
     config_yaml: str
     config_hash: str
 
-    @cached_property
+    @property
     def model(self):
+        # looked up, never stored: a pickled model would carry its compiled kernel to the
+        # workers as a fresh function that numba's cache cannot serve
         return get_model(self.model_name)
 
     def rk4_settings(self, overrides: dict[str, Any] | None = None) -> RK4Settings:

@@ -138,7 +138,10 @@ def period_map_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: P
     xa, ya = chosen[0], chosen[1]
     dims, panels = _panels(ds, plan, (xa.name, ya.name))
     max_period = plan.solver.max_period
-    colours = ["black", "lightgrey"] + [plt.get_cmap("turbo")(v) for v in np.linspace(0.05, 0.95, max_period)]
+    # distinct colours for the short periods that dominate gear responses, a ramp beyond
+    short = [plt.get_cmap("tab10")(i) for i in (0, 1, 2, 3, 4, 6, 8, 9)][:max_period]
+    ramp = [plt.get_cmap("plasma")(v) for v in np.linspace(0.1, 0.9, max(max_period - len(short), 0))]
+    colours = ["black", "lightgrey"] + short + ramp
     cmap = ListedColormap(colours)
     norm = BoundaryNorm(np.arange(-1.5, max_period + 1), cmap.N)
     rows, cols = _layout(len(panels), ds.sizes[dims[0]] if dims else 1)
@@ -147,8 +150,7 @@ def period_map_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: P
     for ax, index in zip(axes.flat, panels):
         period = ds["period"].isel(dict(zip(dims, index))).transpose(ya.name, xa.name).values
         period = np.where(period < -1, -1, period)  # not computed shows as no motion classified
-        mesh = ax.pcolormesh(_frequency_edges(ds[xa.name].values, 10**9), _frequency_edges(ds[ya.name].values, 10**9),
-                             period, cmap=cmap, norm=norm, rasterized=True, shading="flat")
+        mesh = _categorical_map(ax, ds[xa.name].values, ds[ya.name].values, period, cmap, norm)
         ax.set_title(_panel_title(ds, dims, index, plan), fontsize=8)
         ax.set_xlabel(_label(plan, xa), fontsize=8)
         ax.set_ylabel(_label(plan, ya), fontsize=8)
@@ -164,6 +166,22 @@ def period_map_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: P
     fig.savefig(path, dpi=150)
     plt.close(fig)
     return path
+
+
+def _uniform(values: np.ndarray) -> bool:
+    steps = np.diff(values.astype(float))
+    return steps.size == 0 or np.allclose(steps, steps[0], rtol=1e-6)
+
+
+def _categorical_map(ax, x: np.ndarray, y: np.ndarray, values: np.ndarray, cmap, norm):
+    """An image when both axes are uniform (memory independent of the cell count), else a mesh."""
+    order_x, order_y = np.argsort(x), np.argsort(y)
+    x, y, values = x[order_x], y[order_y], values[np.ix_(order_y, order_x)]
+    ex, ey = _frequency_edges(x, 10**9), _frequency_edges(y, 10**9)
+    if _uniform(x) and _uniform(y):
+        return ax.imshow(values, origin="lower", aspect="auto", interpolation="nearest",
+                         extent=(ex[0], ex[-1], ey[0], ey[-1]), cmap=cmap, norm=norm)
+    return ax.pcolormesh(ex, ey, values, cmap=cmap, norm=norm, rasterized=True, shading="flat")
 
 
 def series_figure(ds: xr.Dataset, plan: StudyPlan, out: Path) -> Path | None:

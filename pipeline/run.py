@@ -79,8 +79,9 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int]) -> Non
                     failed.append((future.key, future.exception()))
                 bar.update(1)
     elapsed = time.perf_counter() - start
-    log.info("computed %d chunks (%d points) in %.1f s", len(pending) - len(failed),
-             math.prod(plan.grid.chunk_shape) * (len(pending) - len(failed)), elapsed)
+    failed_ids = {int(key.rsplit("-", 1)[1]) for key, _ in failed}
+    points = sum(math.prod(plan.grid.chunk(cid).shape) for cid in pending if cid not in failed_ids)
+    log.info("computed %d chunks (%d points) in %.1f s", len(pending) - len(failed), points, elapsed)
     if failed:
         key, exc = failed[0]
         raise RuntimeError(f"{len(failed)} chunk(s) failed after retries (first: {key}: {exc!r}); finished "

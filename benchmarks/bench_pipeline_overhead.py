@@ -1,0 +1,141 @@
+"""Pipeline overhead and memory against the bare kernel, on this machine's cores.
+
+Runs the SDOF frequency study through ``python -m pipeline`` (the real CLI, against a Dask
+LocalCluster started here so that worker memory can be read afterwards) at two grid sizes, 10x
+apart, and integrates the same chunks with the bare kernel in as many threads as workers.
+
+Reported:
+* fixed cost: a one-chunk study end to end (imports, cluster start, warm-cache compilation,
+  store creation, figures), once with a fresh LocalCluster and once against the running one;
+* growing cost: pipeline wall time minus the fixed part, against the bare kernel time on the same
+  points (target: overhead <= 10 % of the kernel time);
+* peak RSS of every worker and of the client at both sizes (target: within 10 % of each other).
+
+Usage: python benchmarks/bench_pipeline_overhead.py [--points 500000] [--periods 50]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import psutil
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from hydra import compose, initialize_config_dir  # noqa: E402
+
+from pipeline.cli import CONF_DIR, register_model_defaults  # noqa: E402
+from pipeline.config import apply_schema  # noqa: E402
+from pipeline.plan import make_plan  # noqa: E402
+from pipeline.tasks import compute_chunk  # noqa: E402
+
+
+def study_overrides(points: int, periods: int, root: Path, chunk_points: int) -> list[str]:
+    n_freq = points // 10  # 2 load cases x 5 damping ratios x n_freq frequencies
+    return [
+        "study=seed003_sdof_frequency", f"study.name=bench{points}", f"results_root={root}",
+        "study.axes.damping.values=[0.03,0.05,0.07,0.09,0.11]", f"study.axes.frequency.linspace=[0.05,2.0,{n_freq}]",
+        "study.series=[]", f"solver.transient_periods={periods}", f"solver.kept_periods={periods}",
+        "solver.max_period=8", f"chunk_points={chunk_points}", "progress=false",
+    ]
+
+
+def run_pipeline(overrides: list[str]) -> tuple[float, float]:
+    """Wall time [s] and the client's peak RSS [MiB] (sampled every 50 ms) of one CLI run."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    start = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline", *overrides], env=env, cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    watched = psutil.Process(proc.pid)
+    peak = 0
+    while proc.poll() is None:
+        try:
+            peak = max(peak, watched.memory_info().rss)
+        except psutil.NoSuchProcess:
+            break
+        time.sleep(0.05)
+    wall = time.perf_counter() - start
+    out = proc.stdout.read()
+    if proc.returncode:
+        raise RuntimeError(f"pipeline failed:\n{out}")
+    return wall, peak / 2**20
+
+
+def worker_peak_rss() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def bare_kernel_seconds(points: int, periods: int, chunk_points: int, threads: int) -> float:
+    """The same chunks through the kernel and period detection only: no Dask, no store."""
+    register_model_defaults()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = apply_schema(compose("config", overrides=study_overrides(points, periods, Path("/tmp"), chunk_points)))
+    plan = make_plan(cfg)
+    compute_chunk(plan, 0)  # warm the compiled kernel
+    start = time.perf_counter()
+    with ThreadPoolExecutor(threads) as pool:
+        list(pool.map(lambda cid: compute_chunk(plan, cid)[0]["period"].sum(), range(plan.grid.n_chunks)))
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, default=500_000)
+    parser.add_argument("--periods", type=int, default=50, help="transient and kept periods each")
+    parser.add_argument("--chunk-points", type=int, default=4096)
+    parser.add_argument("--workers", type=int, default=os.cpu_count())
+    args = parser.parse_args()
+
+    from distributed import Client, LocalCluster
+
+    root = Path(tempfile.mkdtemp(prefix="bench-pipeline-"))
+    try:
+        tiny = study_overrides(10, 32, root, 10) + ["study.axes.load_case.cases={light:{force_ratio:0.5}}",
+                                                   "study.axes.damping.values=[0.05]"]
+        run_pipeline(tiny + ["study.name=warmup"])  # fills numba's cache for the workers
+        fixed_local, _ = run_pipeline(tiny + ["study.name=fixed_local"])
+        print(f"fixed part, fresh LocalCluster:  {fixed_local:6.1f} s  (target <= 10 s)")
+
+        results = {}
+        for points in (args.points // 10, args.points):
+            with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
+                              dashboard_address=None) as cluster, Client(cluster) as client:
+                remote = ["executor=distributed", f"executor.address={cluster.scheduler_address}"]
+                fixed_remote, _ = run_pipeline(tiny + remote + [f"study.name=fixed{points}"])
+                wall, client_rss = run_pipeline(study_overrides(points, args.periods, root, args.chunk_points) + remote)
+                workers = sorted(client.run(worker_peak_rss).values())
+            results[points] = (wall, fixed_remote, client_rss, workers)
+            print(f"{points:>9,d} points: pipeline {wall:6.1f} s (fixed part against the running cluster "
+                  f"{fixed_remote:4.1f} s), client peak RSS {client_rss:6.0f} MiB, worker peak RSS "
+                  + ", ".join(f"{w:.0f}" for w in workers) + " MiB")
+
+        kernel = bare_kernel_seconds(args.points, args.periods, args.chunk_points, args.workers)
+        wall, fixed_remote, _, _ = results[args.points]
+        growing = wall - fixed_remote
+        steps = args.points * 2 * args.periods * 256
+        print(f"bare kernel, {args.workers} threads: {kernel:6.1f} s ({kernel * args.workers / steps * 1e9:.2f} ns per "
+              "lane-step per core)")
+        overhead = (growing - kernel) / kernel
+        print(f"growing part of the pipeline {growing:6.1f} s: overhead {100 * overhead:+.1f} % of the kernel "
+              f"(target <= 10 %) -> {'met' if overhead <= 0.10 else 'NOT met'}")
+        small, large = results[args.points // 10], results[args.points]
+        client_growth = large[2] / small[2] - 1
+        worker_growth = max(large[3]) / max(small[3]) - 1
+        print(f"peak RSS growth for a 10x grid: client {100 * client_growth:+.1f} %, worker {100 * worker_growth:+.1f} % "
+              f"(target within 10 %) -> {'met' if max(client_growth, worker_growth) <= 0.10 else 'NOT met'}")
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -7,6 +7,7 @@ defaults:
   - solver: rk4
   - executor: local
   - study: quickstart
+  - override hydra/job_logging: stdout
 
 # all: compute pending chunks, then draw figures; run: compute only; plot: figures only
 stage: all

@@ -13,6 +13,13 @@ The compiled kernel is generic over the model. numba neither inlines nor caches 
 passed as an argument (the dispatcher's type differs per process), so :func:`build_kernel` compiles
 the kernel source into the model module's own namespace, where ``rhs`` is a plain global: the call
 is inlined and numba's on-disk cache is keyed on the model's file.
+
+Speed comes from LLVM vectorising the loop over lanes (4 lanes per AVX2 instruction): lanes are
+innermost, each lane's whole RK4 step is straight-line scalar code on tuples, and the kernel works
+on tile-local copies whose widths are compile-time constants. The kernel is compiled with
+``fastmath={"contract"}`` only, which fuses multiply-adds (results differ from unfused arithmetic
+in the last bits; chaotic lanes amplify that like any rounding change) but keeps NaN and infinity
+semantics, on which the divergence test relies.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ _inline_jit = numba.njit(cache=True, nogil=True, inline="always")
 STATUS_OK = 0
 STATUS_DIVERGED = 1
 
+_CHUNK = 256  # lanes per call of the kernel
 _TILE = 32  # lanes per tile: its tables and step buffer stay in L2, its lane loop in vector registers
 
 _KERNEL_SOURCE = """
@@ -39,40 +47,47 @@ def advance(y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
                       uniform_index, poincare, x_max, x_min, local_maxima, series, status)
 
 
-@_nb.njit(cache=True, nogil=True, error_model="numpy")
+@_nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
                   series_slot, uniform_index, poincare, x_max, x_min, local_maxima, series, status):
     L = min(_TILE, y.shape[1] - t0)
     M = dt.shape[0]
     N = uniform_index.shape[0]
-    max_peaks = local_maxima.shape[2]
-    # Tile-local copies, always _TILE lanes wide: their strides are compile-time constants, so
-    # LLVM proves that the lane loop's loads and stores never overlap and vectorises it.
+    # Tile-local copies, always _TILE lanes wide: with compile-time strides and trip count LLVM
+    # vectorises the lane loop (with a runtime width it runs about half as fast).
     ybuf = _np.empty((M + 1, _N_STATE, _TILE))
     Pt = _np.empty((_N_CONSTANTS, _TILE))
     tvt = _np.empty((M, 3, _N_TABLES, _TILE))
-    h = _np.empty((M, _TILE))
+    # full, half and sixth step: a vector division per lane-step costs more than an rhs call
+    h = _np.empty((3, M, _TILE))
     active = _np.zeros(_TILE, dtype=_np.bool_)
+    # lane innermost: contiguous reads of the caller's arrays; padding lanes repeat the
+    # tile's last lane and stay frozen
     for lane in range(_TILE):
-        # padding lanes repeat the tile's last lane and stay frozen
+        active[lane] = lane < L and status[t0 + min(lane, L - 1)] == 0
+    for lane in range(_TILE):
         src = t0 + min(lane, L - 1)
-        active[lane] = lane < L and status[src] == 0
         for i in range(_N_STATE):
             ybuf[M, i, lane] = y[i, src]
         for i in range(_N_CONSTANTS):
             Pt[i, lane] = P[i, src]
-        for m in range(M):
-            for s in range(3):
-                for i in range(_N_TABLES):
-                    tvt[m, s, i, lane] = tv[m, s, i, src]
+    for m in range(M):
+        for s in range(3):
+            for i in range(_N_TABLES):
+                for lane in range(_TILE):
+                    tvt[m, s, i, lane] = tv[m, s, i, t0 + min(lane, L - 1)]
+        for lane in range(_TILE):
             # a frozen lane takes zero-length steps: no branch in the hot loop
-            h[m, lane] = dt[m, src] if active[lane] else 0.0
+            step = dt[m, t0 + min(lane, L - 1)] if active[lane] else 0.0
+            h[0, m, lane] = step
+            h[1, m, lane] = 0.5 * step
+            h[2, m, lane] = step / 6.0
     for p in range(n_transient + n_kept):
         ybuf[0] = ybuf[M]
         for m in range(M):
             for lane in range(_TILE):
-                step = h[m, lane]
-                half = 0.5 * step
+                step = h[0, m, lane]
+                half = h[1, m, lane]
                 par = _load_constants(Pt, lane)
                 y0 = _load_state(ybuf, m, lane)
                 k1 = rhs(y0, par, _load_tables(tvt, m, 0, lane))
@@ -80,28 +95,29 @@ def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
                 k2 = rhs(_axpy(y0, half, k1), par, mid)
                 k3 = rhs(_axpy(y0, half, k2), par, mid)
                 k4 = rhs(_axpy(y0, step, k3), par, _load_tables(tvt, m, 2, lane))
-                _store_rk4(ybuf, m + 1, lane, y0, step / 6.0, k1, k2, k3, k4)
+                _store_rk4(ybuf, m + 1, lane, y0, h[2, m, lane], k1, k2, k3, k4)
         kept = p - n_transient
         for lane in range(L):
             if not active[lane]:
                 continue
-            out = t0 + lane
             finite = True
             for i in range(_N_STATE):
                 if not _np.abs(ybuf[M, i, lane]) <= bound:
                     finite = False
             if not finite:
-                status[out] = 1
+                status[t0 + lane] = 1
                 active[lane] = False
                 ybuf[M, :, lane] = 0.0
-                h[:, lane] = 0.0
+                h[:, :, lane] = 0.0
+        if kept < 0:
+            continue
+        _period_extremes(ybuf, h[0], active, t0, obs, rate, kept, x_max, x_min, local_maxima)
+        for lane in range(L):
+            if not active[lane]:
                 continue
-            if kept < 0:
-                continue
+            out = t0 + lane
             for i in range(_N_STATE):
                 poincare[out, kept, i] = ybuf[M, i, lane]
-            _period_extremes(ybuf, h, lane, out, obs, rate, kept, x_max, x_min, local_maxima,
-                             max_peaks)
             slot = series_slot[out]
             if slot >= 0:
                 for j in range(N):
@@ -175,44 +191,58 @@ def _hermite_extremum(x0, v0, x1, v1, h):
 
 
 @_inline_jit
-def _period_extremes(ybuf, dt, lane, out, obs, rate, kept, x_max, x_min, local_maxima, max_peaks):
-    """Per-period max/min of the observable and its local maxima, refined between step nodes.
+def _period_extremes(ybuf, dt, active, t0, obs, rate, kept, x_max, x_min, local_maxima):
+    """Per-period max/min of the observable and its local maxima, refined between step nodes,
+    for the active lanes of one tile (output lane ``t0 + lane``).
 
-    ``lane`` indexes the tile's ``ybuf`` and ``dt``, ``out`` the output arrays.
+    Lanes are innermost so that the step buffer streams through the cache once.
     """
-    hi = ybuf[0, obs, lane]
-    lo = hi
-    found = 0
+    n_lanes = active.shape[0]
+    max_peaks = local_maxima.shape[2]
+    hi = ybuf[0, obs].copy()
+    lo = hi.copy()
+    found = np.zeros(n_lanes, dtype=np.int64)
     for m in range(dt.shape[0]):
-        x1 = ybuf[m + 1, obs, lane]
-        hi = max(hi, x1)
-        lo = min(lo, x1)
-        v0 = ybuf[m, rate, lane]
-        v1 = ybuf[m + 1, rate, lane]
-        h = dt[m, lane]
-        if h > 0.0 and (v0 > 0.0) != (v1 > 0.0):
-            xe = _hermite_extremum(ybuf[m, obs, lane], v0, x1, v1, h)
-            if v0 > 0.0:
-                hi = max(hi, xe)
-                if found < max_peaks:
-                    local_maxima[out, kept, found] = xe
-                    found += 1
-            else:
-                lo = min(lo, xe)
-    x_max[out, kept] = hi
-    x_min[out, kept] = lo
+        # a vectorised pass over the tile, and a scalar one only where some rate changes sign;
+        # frozen lanes take zero-length steps, so the rate test skips them
+        turns = 0
+        for lane in range(n_lanes):
+            x1 = ybuf[m + 1, obs, lane]
+            hi[lane] = max(hi[lane], x1)
+            lo[lane] = min(lo[lane], x1)
+            turns += (dt[m, lane] > 0.0) & ((ybuf[m, rate, lane] > 0.0) != (ybuf[m + 1, rate, lane] > 0.0))
+        if turns == 0:
+            continue
+        for lane in range(n_lanes):
+            v0 = ybuf[m, rate, lane]
+            v1 = ybuf[m + 1, rate, lane]
+            h = dt[m, lane]
+            if h > 0.0 and (v0 > 0.0) != (v1 > 0.0):
+                xe = _hermite_extremum(ybuf[m, obs, lane], v0, ybuf[m + 1, obs, lane], v1, h)
+                if v0 > 0.0:
+                    hi[lane] = max(hi[lane], xe)
+                    if found[lane] < max_peaks:
+                        local_maxima[t0 + lane, kept, found[lane]] = xe
+                        found[lane] += 1
+                else:
+                    lo[lane] = min(lo[lane], xe)
+    for lane in range(n_lanes):
+        if active[lane]:
+            x_max[t0 + lane, kept] = hi[lane]
+            x_min[t0 + lane, kept] = lo[lane]
 
 
 def build_kernel(namespace: dict, n_state: int, n_constants: int, n_tables: int):
     """Compile the RK4 lane kernel into a model module's namespace and return it.
 
     ``namespace`` must be the module's ``globals()`` and define ``rhs(y, p, c) -> dy``, a numba
-    function on one lane with scalar tuples: state ``y`` (``n_state``), constant parameters
-    ``p`` (``n_constants``, the rows of ``constants``) and time-varying values ``c``
-    (``n_tables``, the table rows at the current RK4 stage); it returns the ``n_state``
-    derivatives as a tuple. It should be ``inline="always"`` and branch-free (use
-    conditional expressions or min/max, which compile to selects), so that the kernel's lane
-    loop vectorises.
+    function of one lane on tuples of floats whose lengths are these compile-time constants:
+    the state ``y`` (``n_state``), the lane's constant parameters ``p`` (``n_constants``, the
+    rows of the model's ``constants``) and its time-varying values ``c`` (``n_tables``, the rows
+    of the model's ``tables`` at the current RK4 stage). It returns the ``n_state`` derivatives
+    as a tuple. Declare it ``inline="always"``, unpack or index the tuples with constants, and
+    keep it branch-free (min/max and simple conditional expressions become selects): the
+    kernel's lane loop only vectorises if the inlined ``rhs`` is straight-line code.
     """
     namespace.update(_nb=numba, _np=np, _inline=_inline_jit, _period_extremes=_period_extremes,
                      _TILE=_TILE, _N_STATE=n_state, _N_CONSTANTS=n_constants, _N_TABLES=n_tables)
@@ -277,13 +307,6 @@ def integrate_lanes(model, params: dict, settings: RK4Settings, initial_state: n
     lanes = model.lane_arrays(params)
     n_lanes = lanes[model.frequency].shape[0]
     n_state = len(model.states)
-    nodes, uniform_index = step_nodes(settings.steps_per_period, model.switching_phases(lanes))
-    start, end = nodes[:-1], nodes[1:]
-    dt = (end - start) * (2.0 * np.pi / lanes[model.frequency])
-    stages = np.stack([start, 0.5 * (start + end), end], axis=1)  # (M, 3, L)
-    tv = np.ascontiguousarray(model.tables(lanes, stages, start, end))
-    P = np.ascontiguousarray(model.constants(lanes), dtype=float)
-
     y = np.array(np.broadcast_to(np.asarray(initial_state, dtype=float).reshape(n_state, -1),
                                  (n_state, n_lanes)))
     kept = settings.kept_periods
@@ -297,8 +320,19 @@ def integrate_lanes(model, params: dict, settings: RK4Settings, initial_state: n
         series=np.full((len(series_lanes), kept * settings.steps_per_period, n_state), np.nan),
         status=np.zeros(n_lanes, dtype=np.int8),
     )
-    model.kernel(y, P, tv, np.ascontiguousarray(dt), settings.transient_periods, kept,
-                 float(settings.divergence_bound), model.observable, model.rate, series_slot,
-                 np.ascontiguousarray(uniform_index), out.poincare, out.x_max, out.x_min,
-                 out.local_maxima, out.series, out.status)
+    # chunks of lanes bound the tables' memory and keep their NumPy temporaries in cache
+    for a in range(0, n_lanes, _CHUNK):
+        b = min(a + _CHUNK, n_lanes)
+        chunk = {name: value[..., a:b] for name, value in lanes.items()}
+        nodes, uniform_index = step_nodes(settings.steps_per_period, model.switching_phases(chunk))
+        start, end = nodes[:-1], nodes[1:]
+        dt = (end - start) * (2.0 * np.pi / chunk[model.frequency])
+        stages = np.stack([start, 0.5 * (start + end), end], axis=1)  # (M, 3, L)
+        tv = np.ascontiguousarray(model.tables(chunk, stages, start, end))
+        P = np.ascontiguousarray(model.constants(chunk), dtype=float)
+        model.kernel(np.ascontiguousarray(y[:, a:b]), P, tv, np.ascontiguousarray(dt),
+                     settings.transient_periods, kept, float(settings.divergence_bound),
+                     model.observable, model.rate, series_slot[a:b],
+                     np.ascontiguousarray(uniform_index), out.poincare[a:b], out.x_max[a:b],
+                     out.x_min[a:b], out.local_maxima[a:b], out.series, out.status[a:b])
     return out

@@ -102,7 +102,7 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
         title=f"gear-dynamics study {plan.study!r} on model {model.name!r}",
         study=plan.study, model=model.name, model_description=model.description, model_source=model.source,
         model_params=json.dumps({k: v for k, v in plan.params.items() if k not in grid.swept_params}), config_yaml=plan.config_yaml, config_hash=plan.config_hash,
-        config_hash_covers=list(HASHED_KEYS), chunk_shape=list(grid.chunk_shape), **provenance(),
+        config_hash_covers=list(HASHED_KEYS), **provenance(),
     )
     return ds
 
@@ -149,7 +149,8 @@ def create_or_open(path: Path, plan: StudyPlan) -> StudyPlan:
                 f"store {path} was made from a different config (hash {str(attrs.get('config_hash'))[:12]}, "
                 f"this run {plan.config_hash[:12]}): allowed the same model, grid and solver settings, "
                 "or another study.name / results_root")
-        return replace(plan, grid=replace(plan.grid, chunk_shape=tuple(attrs["chunk_shape"])))
+        chunk_shape = _open(path)[BOOKKEEPING].attrs["chunk_shape"]
+        return replace(plan, grid=replace(plan.grid, chunk_shape=tuple(chunk_shape)))
     path.parent.mkdir(parents=True, exist_ok=True)
     template = build_template(plan)
     staging = path.with_name(path.name + ".creating")
@@ -157,7 +158,8 @@ def create_or_open(path: Path, plan: StudyPlan) -> StudyPlan:
     encoding = {name: {"fill_value": NOT_COMPUTED} for name in ("period", "status")}
     template.to_zarr(str(staging), compute=False, mode="w-", zarr_format=3, consolidated=False, encoding=encoding)
     group = zarr.open_group(str(staging), mode="r+")
-    book = group.create_group(BOOKKEEPING)
+    # the chunking is how the store was cut, not what it holds: bookkeeping, not dataset attrs
+    book = group.create_group(BOOKKEEPING, attributes={"chunk_shape": list(plan.grid.chunk_shape)})
     n_chunks = plan.grid.n_chunks
     book.create_array("done", shape=(n_chunks,), chunks=(1,), dtype=bool, fill_value=False)
     book.create_array("writes", shape=(n_chunks,), chunks=(1,), dtype=np.int32, fill_value=0)

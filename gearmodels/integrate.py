@@ -12,7 +12,8 @@ leave the state unchanged; this keeps the step count uniform across lanes.
 The compiled kernel is generic over the model. numba neither inlines nor caches a right-hand side
 passed as an argument (the dispatcher's type differs per process), so :func:`build_kernel` compiles
 the kernel source into the model module's own namespace, where ``rhs`` is a plain global: the call
-is inlined and numba's on-disk cache is keyed on the model's file.
+is inlined and numba's on-disk cache is keyed on the model's file. numba would not notice an edit
+of this module there, so the kernel's function names carry a hash of this file's source.
 
 Speed comes from LLVM vectorising the loop over lanes (4 lanes per AVX2 instruction): lanes are
 innermost, each lane's whole RK4 step is straight-line scalar code on tuples, and the kernel works
@@ -24,7 +25,9 @@ semantics, on which the divergence test relies.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -36,19 +39,19 @@ STATUS_OK = 0
 STATUS_DIVERGED = 1
 
 _CHUNK = 256  # lanes per call of the kernel
-_TILE = 32  # lanes per tile: its tables and step buffer stay in L2, its lane loop in vector registers
+_TILE = 32  # lanes per tile, its tables and step buffer stay in L2 (16 and 64 measured slower)
 
 _KERNEL_SOURCE = """
 @_nb.njit(cache=True, nogil=True, error_model="numpy")
-def advance(y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
+def advance_TAG(y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
             series_slot, uniform_index, poincare, x_max, x_min, local_maxima, series, status):
     for t0 in range(0, y.shape[1], _TILE):
-        _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate, series_slot,
+        _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate, series_slot,
                       uniform_index, poincare, x_max, x_min, local_maxima, series, status)
 
 
 @_nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
+def _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
                   series_slot, uniform_index, poincare, x_max, x_min, local_maxima, series, status):
     L = min(_TILE, y.shape[1] - t0)
     M = dt.shape[0]
@@ -137,8 +140,8 @@ def _tuple_helpers(n_state: int, n_constants: int, n_tables: int) -> str:
     def tup(fmt, n):
         return "(" + "".join(fmt.format(i=i) + ", " for i in range(n)) + ")"
 
-    store = "\n".join(f"    a[m, {i}, lane] = y[{i}] + h6 * (k1[{i}] + 2.0 * (k2[{i}] + k3[{i}]) + k4[{i}])"
-                      for i in range(n_state))
+    store = "\n".join(f"    a[m, {i}, lane] = y[{i}] + h6 * (k1[{i}] + 2.0 * (k2[{i}] + k3[{i}])"
+                      f" + k4[{i}])" for i in range(n_state))
     return f"""
 @_inline
 def _load_state(a, m, lane):
@@ -210,7 +213,9 @@ def _period_extremes(ybuf, dt, active, t0, obs, rate, kept, x_max, x_min, local_
             x1 = ybuf[m + 1, obs, lane]
             hi[lane] = max(hi[lane], x1)
             lo[lane] = min(lo[lane], x1)
-            turns += (dt[m, lane] > 0.0) & ((ybuf[m, rate, lane] > 0.0) != (ybuf[m + 1, rate, lane] > 0.0))
+            v0 = ybuf[m, rate, lane]
+            v1 = ybuf[m + 1, rate, lane]
+            turns += (dt[m, lane] > 0.0) & ((v0 > 0.0) != (v1 > 0.0))
         if turns == 0:
             continue
         for lane in range(n_lanes):
@@ -246,9 +251,11 @@ def build_kernel(namespace: dict, n_state: int, n_constants: int, n_tables: int)
     """
     namespace.update(_nb=numba, _np=np, _inline=_inline_jit, _period_extremes=_period_extremes,
                      _TILE=_TILE, _N_STATE=n_state, _N_CONSTANTS=n_constants, _N_TABLES=n_tables)
-    source = _tuple_helpers(n_state, n_constants, n_tables) + _KERNEL_SOURCE
+    tag = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
+    source = (_tuple_helpers(n_state, n_constants, n_tables)
+              + _KERNEL_SOURCE.replace("_TAG", "_" + tag))
     exec(compile(source, namespace["__file__"], "exec"), namespace)
-    return namespace["advance"]
+    return namespace["advance_" + tag]
 
 
 @dataclass(frozen=True)

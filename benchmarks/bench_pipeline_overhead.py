@@ -34,7 +34,7 @@ sys.path.insert(0, str(ROOT))
 
 from hydra import compose, initialize_config_dir  # noqa: E402
 
-from pipeline.cli import CONF_DIR, register_model_defaults  # noqa: E402
+from pipeline.cli import CONF_DIR, register_configs  # noqa: E402
 from pipeline.config import apply_schema  # noqa: E402
 from pipeline.plan import make_plan  # noqa: E402
 from pipeline.tasks import compute_chunk  # noqa: E402
@@ -77,7 +77,7 @@ def worker_peak_rss() -> float:
 
 def bare_kernel_seconds(points: int, periods: int, chunk_points: int, threads: int) -> float:
     """The same chunks through the kernel and period detection only: no Dask, no store."""
-    register_model_defaults()
+    register_configs()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = apply_schema(compose("config", overrides=study_overrides(points, periods, Path("/tmp"), chunk_points)))
     plan = make_plan(cfg)

@@ -2,6 +2,7 @@
 # overridden on the command line (e.g. solver.kept_periods=200, executor=distributed
 # executor.address=tcp://host:8786). Schema and checks: pipeline/config.py.
 defaults:
+  - pipeline_schema
   - _self_
   - model: sdof
   - solver: rk4

@@ -19,19 +19,22 @@ from omegaconf import DictConfig
 
 from gearmodels.models import available_models, get_model
 from gearmodels.params import Harmonics
-from pipeline.config import ConfigError, apply_schema, one_line
+from pipeline.config import Config, ConfigError, apply_schema, one_line
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 log = logging.getLogger("pipeline")
 
 
-def register_model_defaults() -> None:
-    """``model/<name>_defaults``: every model's declared defaults, for conf/model/<name>.yaml."""
+def register_configs() -> None:
+    """``pipeline_schema``: the structured config conf/config.yaml builds on (so every key exists
+    with its type and default), and ``model_defaults/<name>``: every model's declared defaults,
+    for conf/model/<name>.yaml."""
     store = ConfigStore.instance()
+    store.store(name="pipeline_schema", node=Config)
     for name in available_models():
         model = get_model(name)
         params = {p.name: list(p.default) if isinstance(p, Harmonics) else p.default for p in model.params}
-        store.store(group="model", name=f"{name}_defaults",
+        store.store(group="model_defaults", name=name,
                     node={"name": name, "params": params, "initial_state": {s: 0.0 for s in model.state_names}})
 
 
@@ -50,8 +53,7 @@ def preflight(overrides: list[str]) -> None:
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             cfg = compose(config_name="config", overrides=overrides)
     except MissingConfigException as exc:
-        shown = sorted(o for o in exc.options or () if not o.endswith("_defaults"))
-        options = f": allowed {', '.join(shown)}" if shown else ""
+        options = f": allowed {', '.join(sorted(exc.options))}" if exc.options else ""
         _fail(f"{exc.missing_cfg_file or one_line(exc)} does not exist{options}")
     except Exception as exc:  # Hydra's override and composition errors
         _fail(one_line(exc))
@@ -73,7 +75,7 @@ def hydra_main(cfg: DictConfig) -> None:
 
 
 def main() -> None:
-    register_model_defaults()
+    register_configs()
     args = sys.argv[1:]
     if not any(a.startswith("-") for a in args):
         preflight(args)

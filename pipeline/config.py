@@ -47,6 +47,8 @@ class AxisConfig:
 @dataclass
 class PlotConfig:
     bifurcation_axis: Optional[str] = None
+    # poincare (stroboscopic samples) or local_maxima (needs solver.local_maxima_per_period > 0)
+    bifurcation_variable: str = "poincare"
     period_map_axes: Optional[list[str]] = None
     x_bins: int = 400
     max_frequency_bins: int = 2000
@@ -146,6 +148,13 @@ def validate_settings(cfg: Config) -> None:
         if not (math.isfinite(value) and value > 0):
             raise ConfigError(f"{key} = {value} is out of range: allowed a finite number > 0")
     _check_int(cfg.chunk_points, "chunk_points", 1)
+    variables = ("poincare", "local_maxima")
+    if cfg.study.plots.bifurcation_variable not in variables:
+        raise ConfigError(f"study.plots.bifurcation_variable = {cfg.study.plots.bifurcation_variable!r} is not "
+                          f"allowed: one of {', '.join(variables)}")
+    if cfg.study.plots.bifurcation_variable == "local_maxima" and not s.local_maxima_per_period:
+        raise ConfigError("study.plots.bifurcation_variable = 'local_maxima' needs solver.local_maxima_per_period "
+                          ">= 1: allowed poincare, or record local maxima")
     e = cfg.executor
     if e.kind == "distributed" and not e.address:
         raise ConfigError("executor.address is required with executor=distributed: allowed tcp://HOST:PORT")

@@ -74,16 +74,21 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
     if faxis is None:
         return None
     obs = plan.model.state_names[plan.model.observable]
-    x = ds["poincare"].sel(state=obs)
+    if plots.bifurcation_variable == "local_maxima":
+        x = ds["local_maxima"].stack(sample=("cycle", "peak"))
+        label, what = f"local maxima of {obs}", "local maxima of x"
+    else:
+        x = ds["poincare"].sel(state=obs).rename(cycle="sample")
+        label, what = f"Poincare {obs}", "stroboscopic samples"
     dims, panels = _panels(ds, plan, (faxis.name,))
     freq = ds[faxis.name].values.astype(float)
     n_freq = freq.size
     edges_f = _frequency_edges(freq, plots.max_frequency_bins)
     rows, cols = _layout(len(panels), ds.sizes[dims[0]] if dims else 1)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False, sharex=True)
-    step = max(1, _BLOCK_POINTS // max(ds.sizes["cycle"], 1))
+    step = max(1, _BLOCK_POINTS // max(x.sizes["sample"], 1))
     for ax, index in zip(axes.flat, panels):
-        panel = x.isel(dict(zip(dims, index))).transpose(faxis.name, "cycle")
+        panel = x.isel(dict(zip(dims, index))).transpose(faxis.name, "sample")
         lo, hi = (float(v) for v in (panel.min().compute(), panel.max().compute()))
         if not np.isfinite(lo):
             ax.set_title(_panel_title(ds, dims, index, plan) + " (no data)", fontsize=8)
@@ -100,13 +105,13 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
         ax.pcolormesh(edges_f, edges_x, masked, cmap=_DENSITY, norm=LogNorm(vmin=1, vmax=max(hist.max(), 2)),
                       rasterized=True, shading="flat")
         ax.set_title(_panel_title(ds, dims, index, plan), fontsize=8)
-        ax.set_ylabel(f"Poincare {obs}", fontsize=8)
+        ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
     for ax in axes.flat[len(panels):]:
         ax.set_visible(False)
     for ax in axes[-1]:
         ax.set_xlabel(_label(plan, faxis), fontsize=8)
-    fig.suptitle(f"{plan.study}: bifurcation diagrams (stroboscopic samples, {ds.sizes['cycle']} periods per point)",
+    fig.suptitle(f"{plan.study}: bifurcation diagrams ({what}, {ds.sizes['cycle']} periods per point)",
                  fontsize=10)
     fig.tight_layout()
     path = out / "bifurcation.png"

@@ -61,8 +61,8 @@ def _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
     ybuf = _np.empty((M + 1, _N_STATE, _TILE))
     Pt = _np.empty((_N_CONSTANTS, _TILE))
     tvt = _np.empty((M, 3, _N_TABLES, _TILE))
-    # full, half and sixth step: a vector division per lane-step costs more than an rhs call
-    h = _np.empty((3, M, _TILE))
+    # full and sixth step: a vector division per lane-step costs more than an rhs call
+    h = _np.empty((2, M, _TILE))
     active = _np.zeros(_TILE, dtype=_np.bool_)
     # lane innermost: contiguous reads of the caller's arrays; padding lanes repeat the
     # tile's last lane and stay frozen
@@ -83,14 +83,13 @@ def _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
             # a frozen lane takes zero-length steps: no branch in the hot loop
             step = dt[m, t0 + min(lane, L - 1)] if active[lane] else 0.0
             h[0, m, lane] = step
-            h[1, m, lane] = 0.5 * step
-            h[2, m, lane] = step / 6.0
+            h[1, m, lane] = step / 6.0
     for p in range(n_transient + n_kept):
         ybuf[0] = ybuf[M]
         for m in range(M):
             for lane in range(_TILE):
                 step = h[0, m, lane]
-                half = h[1, m, lane]
+                half = 0.5 * step
                 par = _load_constants(Pt, lane)
                 y0 = _load_state(ybuf, m, lane)
                 k1 = rhs(y0, par, _load_tables(tvt, m, 0, lane))
@@ -98,7 +97,7 @@ def _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
                 k2 = rhs(_axpy(y0, half, k1), par, mid)
                 k3 = rhs(_axpy(y0, half, k2), par, mid)
                 k4 = rhs(_axpy(y0, step, k3), par, _load_tables(tvt, m, 2, lane))
-                _store_rk4(ybuf, m + 1, lane, y0, h[2, m, lane], k1, k2, k3, k4)
+                _store_rk4(ybuf, m + 1, lane, y0, h[1, m, lane], k1, k2, k3, k4)
         kept = p - n_transient
         for lane in range(L):
             if not active[lane]:

@@ -39,20 +39,20 @@ STATUS_OK = 0
 STATUS_DIVERGED = 1
 
 _CHUNK = 256  # lanes per call of the kernel
-_TILE = 32  # lanes per tile, its tables and step buffer stay in L2 (16 and 64 measured slower)
+_TILE = 32  # lanes per tile, its tables and step buffer stay in L2 (16: no faster, 64: slower)
 
 _KERNEL_SOURCE = """
 @_nb.njit(cache=True, nogil=True, error_model="numpy")
 def advance_TAG(y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
-            series_slot, uniform_index, poincare, x_max, x_min, local_maxima, series, status):
+                series_slot, uniform_index, poincare, x_max, x_min, local_maxima, series, status):
     for t0 in range(0, y.shape[1], _TILE):
         _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate, series_slot,
-                      uniform_index, poincare, x_max, x_min, local_maxima, series, status)
+                          uniform_index, poincare, x_max, x_min, local_maxima, series, status)
 
 
 @_nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
-                  series_slot, uniform_index, poincare, x_max, x_min, local_maxima, series, status):
+def _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate, series_slot,
+                      uniform_index, poincare, x_max, x_min, local_maxima, series, status):
     L = min(_TILE, y.shape[1] - t0)
     M = dt.shape[0]
     N = uniform_index.shape[0]

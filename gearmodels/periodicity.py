@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 NOT_PERIODIC = 0
@@ -20,8 +22,9 @@ def detect_period(poincare_x: np.ndarray, x_max: np.ndarray, x_min: np.ndarray,
     n_lanes, kept = poincare_x.shape
     if kept < 2 * max_period:
         raise ValueError(f"need at least {2 * max_period} kept periods for max_period={max_period}, got {kept}")
-    with np.errstate(invalid="ignore"):
-        scale = np.nanmean(x_max - x_min, axis=1) if kept else np.zeros(n_lanes)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: diverged lanes
+        scale = np.nanmean(x_max - x_min, axis=1)
     tol = rtol * np.nan_to_num(scale) + atol
     finite = np.isfinite(poincare_x).all(axis=1)
     period = np.where(finite, NOT_PERIODIC, DIVERGED).astype(np.int16)

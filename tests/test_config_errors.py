@@ -12,7 +12,7 @@ BAD = [
     (["model.params.contact_ratio=2.0"], "model.params.contact_ratio", "[1, 2)"),
     (["model=nonexistent"], "model/nonexistent", "sdof"),
     (["model.name=nonexistent"], "model.name", "sdof"),
-    (["~study.axes"], "study.axes", "at least one axis"),
+    (["study=empty"], "study.axes", "at least one axis"),
     (["study.axes.frequency.linspace=[0.5,2,0]"], "study.axes.frequency.linspace", "count >= 1"),
     (["solver.steps_per_period=4"], "solver.steps_per_period", ">= 8"),
     (["solver.steps_per_period=abc"], "solver.steps_per_period", "Integer"),
@@ -26,7 +26,10 @@ BAD = [
 
 @pytest.mark.parametrize("overrides, key, allowed", BAD, ids=[b[0][0][:40] for b in BAD])
 def test_bad_config_is_refused_with_one_line(tmp_path, overrides, key, allowed):
-    result = run_cli(f"results_root={tmp_path / 'results'}", *overrides)
+    # an extra config directory holds studies that cannot be written as overrides
+    (tmp_path / "conf" / "study").mkdir(parents=True)
+    (tmp_path / "conf" / "study" / "empty.yaml").write_text("# @package _global_\nstudy:\n  name: empty\n  axes: {}\n")
+    result = run_cli(f"results_root={tmp_path / 'results'}", f"hydra.searchpath=[file://{tmp_path / 'conf'}]", *overrides)
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 2, result.stderr
     assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr

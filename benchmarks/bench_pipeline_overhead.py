@@ -11,7 +11,11 @@ Reported:
   points (target: overhead <= 10 % of the kernel time);
 * peak RSS of every worker and of the client at both sizes (target: within 10 % of each other).
 
-Usage: python benchmarks/bench_pipeline_overhead.py [--points 500000] [--periods 50]
+The study uses the default solver settings (256 steps, 300 transient + 100 kept periods), so
+the store holds what a real study stores per unit of integration. This VM's speed drifts between
+phases, so the bare kernel is timed before and after the large pipeline run and averaged.
+
+Usage: python benchmarks/bench_pipeline_overhead.py [--points 500000] [--transient 300] [--kept 100]
 """
 
 from __future__ import annotations
@@ -40,12 +44,12 @@ from pipeline.plan import make_plan  # noqa: E402
 from pipeline.tasks import compute_chunk  # noqa: E402
 
 
-def study_overrides(points: int, periods: int, root: Path, chunk_points: int) -> list[str]:
+def study_overrides(points: int, transient: int, kept: int, root: Path, chunk_points: int) -> list[str]:
     n_freq = points // 10  # 2 load cases x 5 damping ratios x n_freq frequencies
     return [
         "study=seed003_sdof_frequency", f"study.name=bench{points}", f"results_root={root}",
         "study.axes.damping.values=[0.03,0.05,0.07,0.09,0.11]", f"study.axes.frequency.linspace=[0.05,2.0,{n_freq}]",
-        "study.series=[]", f"solver.transient_periods={periods}", f"solver.kept_periods={periods}",
+        "study.series=[]", f"solver.transient_periods={transient}", f"solver.kept_periods={kept}",
         "solver.max_period=8", f"chunk_points={chunk_points}", "progress=false",
     ]
 
@@ -75,11 +79,11 @@ def worker_peak_rss() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def bare_kernel_seconds(points: int, periods: int, chunk_points: int, threads: int) -> float:
+def bare_kernel_seconds(points: int, transient: int, kept: int, chunk_points: int, threads: int) -> float:
     """The same chunks through the kernel and period detection only: no Dask, no store."""
     register_configs()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = apply_schema(compose("config", overrides=study_overrides(points, periods, Path("/tmp"), chunk_points)))
+        cfg = apply_schema(compose("config", overrides=study_overrides(points, transient, kept, Path("/tmp"), chunk_points)))
     plan = make_plan(cfg)
     compute_chunk(plan, 0)  # warm the compiled kernel
     start = time.perf_counter()
@@ -91,7 +95,8 @@ def bare_kernel_seconds(points: int, periods: int, chunk_points: int, threads: i
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=500_000)
-    parser.add_argument("--periods", type=int, default=50, help="transient and kept periods each")
+    parser.add_argument("--transient", type=int, default=300)
+    parser.add_argument("--kept", type=int, default=100)
     parser.add_argument("--chunk-points", type=int, default=4096)
     parser.add_argument("--workers", type=int, default=os.cpu_count())
     args = parser.parse_args()
@@ -100,7 +105,7 @@ def main() -> None:
 
     root = Path(tempfile.mkdtemp(prefix="bench-pipeline-"))
     try:
-        tiny = study_overrides(10, 32, root, 10) + ["study.axes.load_case.cases={light:{force_ratio:0.5}}",
+        tiny = study_overrides(10, 2, 32, root, 10) + ["study.axes.load_case.cases={light:{force_ratio:0.5}}",
                                                    "study.axes.damping.values=[0.05]"]
         run_pipeline(tiny + ["study.name=warmup"])  # fills numba's cache for the workers
         fixed_local, _ = run_pipeline(tiny + ["study.name=fixed_local"])
@@ -112,19 +117,23 @@ def main() -> None:
                               dashboard_address=None) as cluster, Client(cluster) as client:
                 remote = ["executor=distributed", f"executor.address={cluster.scheduler_address}"]
                 fixed_remote, _ = run_pipeline(tiny + remote + [f"study.name=fixed{points}"])
-                wall, client_rss = run_pipeline(study_overrides(points, args.periods, root, args.chunk_points) + remote)
+                if points == args.points:
+                    kernel_before = bare_kernel_seconds(points, args.transient, args.kept, args.chunk_points, args.workers)
+                wall, client_rss = run_pipeline(study_overrides(points, args.transient, args.kept, root,
+                                                                args.chunk_points) + remote)
                 workers = sorted(client.run(worker_peak_rss).values())
             results[points] = (wall, fixed_remote, client_rss, workers)
             print(f"{points:>9,d} points: pipeline {wall:6.1f} s (fixed part against the running cluster "
                   f"{fixed_remote:4.1f} s), client peak RSS {client_rss:6.0f} MiB, worker peak RSS "
                   + ", ".join(f"{w:.0f}" for w in workers) + " MiB")
 
-        kernel = bare_kernel_seconds(args.points, args.periods, args.chunk_points, args.workers)
+        kernel_after = bare_kernel_seconds(args.points, args.transient, args.kept, args.chunk_points, args.workers)
+        kernel = 0.5 * (kernel_before + kernel_after)
         wall, fixed_remote, _, _ = results[args.points]
         growing = wall - fixed_remote
-        steps = args.points * 2 * args.periods * 256
-        print(f"bare kernel, {args.workers} threads: {kernel:6.1f} s ({kernel * args.workers / steps * 1e9:.2f} ns per "
-              "lane-step per core)")
+        steps = args.points * (args.transient + args.kept) * 256
+        print(f"bare kernel, {args.workers} threads: {kernel_before:6.1f} s before, {kernel_after:6.1f} s after "
+              f"({kernel * args.workers / steps * 1e9:.2f} ns per lane-step per core)")
         overhead = (growing - kernel) / kernel
         print(f"growing part of the pipeline {growing:6.1f} s: overhead {100 * overhead:+.1f} % of the kernel "
               f"(target <= 10 %) -> {'met' if overhead <= 0.10 else 'NOT met'}")

@@ -50,8 +50,9 @@ class PlotConfig:
     # poincare (stroboscopic samples) or local_maxima (needs solver.local_maxima_per_period > 0)
     bifurcation_variable: str = "poincare"
     period_map_axes: Optional[list[str]] = None
-    x_bins: int = 400
-    max_frequency_bins: int = 2000
+    # about the pixel resolution of a panel at the figures' size and dpi
+    x_bins: int = 300
+    max_frequency_bins: int = 800
 
 
 @dataclass

@@ -21,7 +21,6 @@ from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm  # noqa: E40
 from pipeline.config import PlotConfig  # noqa: E402
 from pipeline.plan import StudyPlan  # noqa: E402
 
-_BLOCK_POINTS = 65536  # Poincare rows per histogram block: bounds memory at any grid size
 # a single sample must stay visible: the density scale starts at mid-grey
 _DENSITY = ListedColormap(plt.get_cmap("Greys")(np.linspace(0.55, 1.0, 256)))
 
@@ -86,24 +85,27 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
     edges_f = _frequency_edges(freq, plots.max_frequency_bins)
     rows, cols = _layout(len(panels), ds.sizes[dims[0]] if dims else 1)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False, sharex=True)
-    step = max(1, _BLOCK_POINTS // max(x.sizes["sample"], 1))
+    f_bin = np.clip(np.searchsorted(edges_f, freq, side="right") - 1, 0, edges_f.size - 2)
     for ax, index in zip(axes.flat, panels):
         panel = x.isel(dict(zip(dims, index))).transpose(faxis.name, "sample")
-        lo, hi = (float(v) for v in (panel.min().compute(), panel.max().compute()))
+        lo, hi = np.inf, -np.inf
+        for _, _, block in _chunk_blocks(panel, faxis.name):
+            if np.isfinite(block).any():
+                lo, hi = min(lo, np.nanmin(block)), max(hi, np.nanmax(block))
         if not np.isfinite(lo):
             ax.set_title(_panel_title(ds, dims, index, plan) + " (no data)", fontsize=8)
             continue
         pad = 0.02 * (hi - lo) or 0.5
         edges_x = np.linspace(lo - pad, hi + pad, plots.x_bins + 1)
-        hist = np.zeros((edges_f.size - 1, edges_x.size - 1))
-        for start in range(0, n_freq, step):
-            block = panel.isel({faxis.name: slice(start, start + step)}).values
-            f_rep = np.repeat(freq[start:start + step], block.shape[1])
-            keep = np.isfinite(block.ravel())
-            hist += np.histogram2d(f_rep[keep], block.ravel()[keep], bins=(edges_f, edges_x))[0]
-        masked = np.ma.masked_equal(hist.T, 0)
-        ax.pcolormesh(edges_f, edges_x, masked, cmap=_DENSITY, norm=LogNorm(vmin=1, vmax=max(hist.max(), 2)),
-                      rasterized=True, shading="flat")
+        hist = np.zeros((edges_f.size - 1) * plots.x_bins)
+        for start, stop, block in _chunk_blocks(panel, faxis.name):
+            keep = np.isfinite(block)
+            x_bin = np.clip(((block[keep] - edges_x[0]) * (plots.x_bins / (edges_x[-1] - edges_x[0]))).astype(np.int64),
+                            0, plots.x_bins - 1)
+            rows = np.broadcast_to(f_bin[start:stop, None], block.shape)[keep]
+            hist += np.bincount(rows * plots.x_bins + x_bin, minlength=hist.size)
+        hist = hist.reshape(edges_f.size - 1, plots.x_bins)
+        _density_image(ax, edges_f, edges_x, hist)
         ax.set_title(_panel_title(ds, dims, index, plan), fontsize=8)
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
@@ -118,6 +120,26 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
     fig.savefig(path, dpi=150)
     plt.close(fig)
     return path
+
+
+def _chunk_blocks(panel: xr.DataArray, dim: str):
+    """(start, stop, values) of ``panel`` along ``dim``, one stored chunk at a time: memory stays
+    at one chunk and every chunk is decompressed once per pass."""
+    size = panel.encoding.get("preferred_chunks", {}).get(dim, panel.sizes[dim])
+    bounds = list(range(0, panel.sizes[dim], size)) + [panel.sizes[dim]]
+    for start, stop in zip(bounds[:-1], bounds[1:]):
+        yield int(start), int(stop), panel.isel({dim: slice(start, stop)}).values
+
+
+def _density_image(ax, edges_f: np.ndarray, edges_x: np.ndarray, hist: np.ndarray) -> None:
+    """Counts per (frequency, x) bin on a log scale, empty bins blank."""
+    masked = np.ma.masked_equal(hist.T, 0)
+    norm = LogNorm(vmin=1, vmax=max(hist.max(), 2))
+    if _uniform(edges_f):
+        ax.imshow(masked, origin="lower", aspect="auto", interpolation="nearest", cmap=_DENSITY, norm=norm,
+                  extent=(edges_f[0], edges_f[-1], edges_x[0], edges_x[-1]))
+    else:
+        ax.pcolormesh(edges_f, edges_x, masked, cmap=_DENSITY, norm=norm, rasterized=True, shading="flat")
 
 
 def _frequency_edges(freq: np.ndarray, max_bins: int) -> np.ndarray:
@@ -227,7 +249,8 @@ def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig) -> list[Path]:
     """Draw every figure the study's grid supports into ``<study dir>/figures``."""
     out = store.parent / "figures"
     out.mkdir(exist_ok=True)
-    with xr.open_zarr(store) as ds:
+    # chunks=None: plain lazy indexing, each read goes straight to zarr without a dask graph
+    with xr.open_dataset(store, engine="zarr", chunks=None, cache=False) as ds:
         made = [bifurcation_figure(ds, plan, plots, out), period_map_figure(ds, plan, plots, out),
                 series_figure(ds, plan, out)]
     return [p for p in made if p is not None]

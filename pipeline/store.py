@@ -22,6 +22,7 @@ import dask.array as da
 import numpy as np
 import xarray as xr
 import zarr
+from zarr.codecs import BloscCodec
 
 from gearmodels.periodicity import DIVERGED, NOT_PERIODIC
 from pipeline.config import ConfigError
@@ -30,6 +31,8 @@ from pipeline.provenance import provenance
 
 BOOKKEEPING = "_pipeline"
 NOT_COMPUTED = -2  # fill of the integer variables until their chunk is written
+# lz4 with byte shuffle: about as compact as zstd on these float records, faster both ways
+_FAST_CODEC = BloscCodec(cname="lz4", clevel=5, shuffle="shuffle")
 #: attrs that differ between two otherwise identical stores
 VOLATILE_ATTRS = ("created", "git_commit", "versions", "project_version")
 
@@ -155,7 +158,9 @@ def create_or_open(path: Path, plan: StudyPlan) -> StudyPlan:
     template = build_template(plan)
     staging = path.with_name(path.name + ".creating")
     shutil.rmtree(staging, ignore_errors=True)
-    encoding = {name: {"fill_value": NOT_COMPUTED} for name in ("period", "status")}
+    encoding = {name: {"compressors": (_FAST_CODEC,)} for name in template.data_vars}
+    for name in ("period", "status"):
+        encoding[name]["fill_value"] = NOT_COMPUTED
     template.to_zarr(str(staging), compute=False, mode="w-", zarr_format=3, consolidated=False, encoding=encoding)
     group = zarr.open_group(str(staging), mode="r+")
     # the chunking is how the store was cut, not what it holds: bookkeeping, not dataset attrs

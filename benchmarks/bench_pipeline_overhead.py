@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import resource
 import shutil
 import subprocess
@@ -39,7 +40,8 @@ sys.path.insert(0, str(ROOT))
 from hydra import compose, initialize_config_dir  # noqa: E402
 
 from pipeline.cli import CONF_DIR, register_configs  # noqa: E402
-from pipeline.config import apply_schema  # noqa: E402
+from pipeline.config import ExecutorConfig, apply_schema  # noqa: E402
+from pipeline.executor import open_client  # noqa: E402
 from pipeline.plan import make_plan  # noqa: E402
 from pipeline.tasks import compute_chunk  # noqa: E402
 
@@ -54,8 +56,9 @@ def study_overrides(points: int, transient: int, kept: int, root: Path, chunk_po
     ]
 
 
-def run_pipeline(overrides: list[str]) -> tuple[float, float]:
-    """Wall time [s] and the client's peak RSS [MiB] (sampled every 50 ms) of one CLI run."""
+def run_pipeline(overrides: list[str]) -> tuple[float, float, float]:
+    """Wall time [s], the client's peak RSS [MiB] (sampled every 50 ms) and the integration
+    seconds summed over the tasks (from the run's own log) of one CLI run."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     start = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "pipeline", *overrides], env=env, cwd=ROOT,
@@ -72,7 +75,8 @@ def run_pipeline(overrides: list[str]) -> tuple[float, float]:
     out = proc.stdout.read()
     if proc.returncode:
         raise RuntimeError(f"pipeline failed:\n{out}")
-    return wall, peak / 2**20
+    found = re.search(r"integration ([0-9.]+) s", out)
+    return wall, peak / 2**20, float(found.group(1)) if found else 0.0
 
 
 def worker_peak_rss() -> float:
@@ -101,42 +105,42 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=os.cpu_count())
     args = parser.parse_args()
 
-    from distributed import Client, LocalCluster
-
     root = Path(tempfile.mkdtemp(prefix="bench-pipeline-"))
     try:
         tiny = study_overrides(10, 2, 32, root, 10) + ["study.axes.load_case.cases={light:{force_ratio:0.5}}",
                                                    "study.axes.damping.values=[0.05]"]
         run_pipeline(tiny + ["study.name=warmup"])  # fills numba's cache for the workers
-        fixed_local, _ = run_pipeline(tiny + ["study.name=fixed_local"])
+        fixed_local = run_pipeline(tiny + ["study.name=fixed_local"])[0]
         print(f"fixed part, fresh LocalCluster:  {fixed_local:6.1f} s  (target <= 10 s)")
 
         results = {}
         for points in (args.points // 10, args.points):
-            with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                              dashboard_address=None) as cluster, Client(cluster) as client:
-                remote = ["executor=distributed", f"executor.address={cluster.scheduler_address}"]
-                fixed_remote, _ = run_pipeline(tiny + remote + [f"study.name=fixed{points}"])
+            # a fresh cluster per size, made as the pipeline makes its own, so worker peaks are per run
+            with open_client(ExecutorConfig(n_workers=args.workers, dashboard_address=None)) as client:
+                remote = ["executor=distributed", f"executor.address={client.scheduler.address}"]
+                fixed_remote, _, _ = run_pipeline(tiny + remote + [f"study.name=fixed{points}"])
                 if points == args.points:
                     kernel_before = bare_kernel_seconds(points, args.transient, args.kept, args.chunk_points, args.workers)
-                wall, client_rss = run_pipeline(study_overrides(points, args.transient, args.kept, root,
-                                                                args.chunk_points) + remote)
+                wall, client_rss, integration = run_pipeline(
+                    study_overrides(points, args.transient, args.kept, root, args.chunk_points) + remote)
                 workers = sorted(client.run(worker_peak_rss).values())
-            results[points] = (wall, fixed_remote, client_rss, workers)
+            results[points] = (wall, fixed_remote, client_rss, workers, integration)
             print(f"{points:>9,d} points: pipeline {wall:6.1f} s (fixed part against the running cluster "
                   f"{fixed_remote:4.1f} s), client peak RSS {client_rss:6.0f} MiB, worker peak RSS "
                   + ", ".join(f"{w:.0f}" for w in workers) + " MiB")
 
         kernel_after = bare_kernel_seconds(args.points, args.transient, args.kept, args.chunk_points, args.workers)
         kernel = 0.5 * (kernel_before + kernel_after)
-        wall, fixed_remote, _, _ = results[args.points]
+        wall, fixed_remote, _, _, integration = results[args.points]
         growing = wall - fixed_remote
         steps = args.points * (args.transient + args.kept) * 256
         print(f"bare kernel, {args.workers} threads: {kernel_before:6.1f} s before, {kernel_after:6.1f} s after "
               f"({kernel * args.workers / steps * 1e9:.2f} ns per lane-step per core)")
-        overhead = (growing - kernel) / kernel
-        print(f"growing part of the pipeline {growing:6.1f} s: overhead {100 * overhead:+.1f} % of the kernel "
-              f"(target <= 10 %) -> {'met' if overhead <= 0.10 else 'NOT met'}")
+        in_run = integration / args.workers
+        for name, reference in (("the bare kernel", kernel), ("the integration inside the same run", in_run)):
+            overhead = (growing - reference) / reference
+            print(f"growing part {growing:6.1f} s against {name} ({reference:.1f} s): overhead {100 * overhead:+.1f} % "
+                  f"(target <= 10 %) -> {'met' if overhead <= 0.10 else 'NOT met'}")
         small, large = results[args.points // 10], results[args.points]
         client_growth = large[2] / small[2] - 1
         worker_growth = max(large[3]) / max(small[3]) - 1

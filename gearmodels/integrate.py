@@ -42,28 +42,33 @@ _CHUNK = 256  # lanes per call of the kernel
 _TILE = 32  # lanes per tile, its tables and step buffer stay in L2 (16: no faster, 64: slower)
 
 _KERNEL_SOURCE = """
-@_nb.njit(cache=True, nogil=True, error_model="numpy")
+@_nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def advance_TAG(y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
                 series_slot, uniform_index, poincare, x_max, x_min, local_maxima, series, status):
-    for t0 in range(0, y.shape[1], _TILE):
-        _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate, series_slot,
-                          uniform_index, poincare, x_max, x_min, local_maxima, series, status)
-
-
-@_nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate, series_slot,
-                      uniform_index, poincare, x_max, x_min, local_maxima, series, status):
-    L = min(_TILE, y.shape[1] - t0)
     M = dt.shape[0]
-    N = uniform_index.shape[0]
     # Tile-local copies, always _TILE lanes wide: with compile-time strides and trip count LLVM
-    # vectorises the lane loop (with a runtime width it runs about half as fast).
+    # vectorises the lane loop (with a runtime width it runs about half as fast). Allocated once
+    # per call: per tile, allocator behaviour (e.g. a Dask worker's MALLOC_TRIM_THRESHOLD_) showed
+    # up as a 15 % slow-down.
     ybuf = _np.empty((M + 1, _N_STATE, _TILE))
     Pt = _np.empty((_N_CONSTANTS, _TILE))
     tvt = _np.empty((M, 3, _N_TABLES, _TILE))
     # full and sixth step: a vector division per lane-step costs more than an rhs call
     h = _np.empty((2, M, _TILE))
     active = _np.zeros(_TILE, dtype=_np.bool_)
+    for t0 in range(0, y.shape[1], _TILE):
+        _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate, series_slot,
+                          uniform_index, poincare, x_max, x_min, local_maxima, series, status,
+                          ybuf, Pt, tvt, h, active)
+
+
+@_nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, inline="always")
+def _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate, series_slot,
+                      uniform_index, poincare, x_max, x_min, local_maxima, series, status,
+                      ybuf, Pt, tvt, h, active):
+    L = min(_TILE, y.shape[1] - t0)
+    M = dt.shape[0]
+    N = uniform_index.shape[0]
     # lane innermost: contiguous reads of the caller's arrays; padding lanes repeat the
     # tile's last lane and stay frozen
     for lane in range(_TILE):
@@ -306,8 +311,8 @@ def integrate_lanes(model, params: dict, settings: RK4Settings, initial_state: n
     """Integrate ``model`` for every lane of ``params`` and collect its per-period records.
 
     ``params`` maps every model parameter to a scalar, a list (harmonics) or an array over lanes
-    (validated and resolved beforehand, see ``Model.resolve``). ``initial_state`` has shape
-    ``(n_state,)`` or ``(n_state, L)``. ``series_lanes`` lists the lanes whose full time series
+    (checked beforehand, see ``Model.validate``; ``Model.lane_arrays`` broadcasts them).
+    ``initial_state`` has shape ``(n_state,)`` or ``(n_state, L)``. ``series_lanes`` lists the lanes whose full time series
     is kept.
     """
     lanes = model.lane_arrays(params)

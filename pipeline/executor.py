@@ -6,6 +6,8 @@ import contextlib
 import logging
 import os
 
+import dask
+
 from pipeline.config import ExecutorConfig
 
 log = logging.getLogger("pipeline")
@@ -25,9 +27,15 @@ def open_client(cfg: ExecutorConfig):
         client = Client(cfg.address, timeout="30s")
         cluster = None
     else:
-        cluster = LocalCluster(n_workers=cfg.n_workers or os.cpu_count(), threads_per_worker=cfg.threads_per_worker,
-                               processes=True, memory_limit=cfg.memory_limit, dashboard_address=cfg.dashboard_address,
-                               silence_logs=logging.ERROR)
+        # Dask gives its workers MALLOC_TRIM_THRESHOLD_=65536, which also pins glibc's mmap
+        # threshold: every large NumPy temporary of a task is then a fresh mmap, and the
+        # integration ran 15 % slower than in the client process (see the README's benchmarks)
+        environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+                   if k != "MALLOC_TRIM_THRESHOLD_"}
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+            cluster = LocalCluster(n_workers=cfg.n_workers or os.cpu_count(), threads_per_worker=cfg.threads_per_worker,
+                                   processes=True, memory_limit=cfg.memory_limit,
+                                   dashboard_address=cfg.dashboard_address, silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
         link = client.dashboard_link if cfg.dashboard_address or cfg.kind == "distributed" else None

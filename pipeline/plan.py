@@ -45,7 +45,9 @@ class StudyPlan:
         return get_model(self.model_name)
 
     def rk4_settings(self, overrides: dict[str, Any] | None = None) -> RK4Settings:
-        s = SolverConfig(**{**asdict(self.solver), **(overrides or {})})
+        # axis values arrive as floats; each setting keeps its declared type
+        typed = {k: type(getattr(self.solver, k))(v) for k, v in (overrides or {}).items()}
+        s = SolverConfig(**{**asdict(self.solver), **typed})
         return RK4Settings(steps_per_period=s.steps_per_period, transient_periods=s.transient_periods,
                            kept_periods=s.kept_periods, divergence_bound=s.divergence_bound,
                            max_local_maxima=s.local_maxima_per_period)

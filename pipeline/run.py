@@ -74,14 +74,20 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int]) -> Non
         total = plan.grid.n_chunks
         with tqdm(total=total, initial=total - len(pending), unit="chunk", desc=plan.study,
                   disable=not cfg.progress, smoothing=0.1) as bar:
+            integrating = writing = 0.0
             for future in as_completed(futures):
                 if future.status == "error":
                     failed.append((future.key, future.exception()))
+                else:
+                    seconds = future.result()
+                    integrating += seconds[0]
+                    writing += seconds[1]
                 bar.update(1)
     elapsed = time.perf_counter() - start
     failed_ids = {int(key.rsplit("-", 1)[1]) for key, _ in failed}
     points = sum(math.prod(plan.grid.chunk(cid).shape) for cid in pending if cid not in failed_ids)
-    log.info("computed %d chunks (%d points) in %.1f s", len(pending) - len(failed), points, elapsed)
+    log.info("computed %d chunks (%d points) in %.1f s; summed over tasks: integration %.1f s, store writes %.1f s",
+             len(pending) - len(failed), points, elapsed, integrating, writing)
     if failed:
         key, exc = failed[0]
         raise RuntimeError(f"{len(failed)} chunk(s) failed after retries (first: {key}: {exc!r}); finished "

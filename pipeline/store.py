@@ -66,11 +66,12 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
     kept, n_state = solver.kept_periods, len(model.states)
     obs = model.states[model.observable]
 
-    def empty(extra_shape=(), dtype=float, fill=np.nan):
-        return da.full(shape + extra_shape, fill, dtype=dtype, chunks=chunks + extra_shape)
+    def empty(extra_shape=(), dtype=float, fill=np.nan, extra_chunks=None):
+        return da.full(shape + extra_shape, fill, dtype=dtype, chunks=chunks + (extra_chunks or extra_shape))
 
     variables = {
-        "poincare": (dims + ("cycle", "state"), empty((kept, n_state)),
+        # one chunk per state component: a bifurcation diagram reads only the observable's
+        "poincare": (dims + ("cycle", "state"), empty((kept, n_state), extra_chunks=(kept, 1)),
                      {"long_name": "stroboscopic Poincare sample: state at tau = 2 pi n / Omega", "units": "1"}),
         "x_max": (dims + ("cycle",), empty((kept,)),
                   {"long_name": f"per-period maximum of {obs.name} ({obs.long_name})", "units": obs.units}),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -54,8 +55,13 @@ def settings_value(solver_values: dict, name: str, default: float) -> float:
     return float(solver_values[name][0]) if name in solver_values else default
 
 
-def run_chunk(plan: StudyPlan, store: str, chunk_id: int) -> int:
-    """Dask task: compute one chunk, write its region and mark it done. Returns the chunk id."""
+def run_chunk(plan: StudyPlan, store: str, chunk_id: int) -> tuple[float, float]:
+    """Dask task: compute one chunk, write its region and mark it done.
+
+    Returns the seconds spent integrating and writing, so a run can say where its time went.
+    """
+    start = time.perf_counter()
     data, series = compute_chunk(plan, chunk_id)
+    computed = time.perf_counter()
     write_chunk(Path(store), chunk_id, plan.grid.chunk(chunk_id).region, data, series)
-    return chunk_id
+    return computed - start, time.perf_counter() - computed

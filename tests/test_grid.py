@@ -44,3 +44,26 @@ def test_auto_chunk_shape_fills_the_fastest_axis_first_and_keeps_unit_axes():
     assert auto_chunk_shape((2, 4, 2000), 4096, set()) == (1, 2, 2000)
     assert auto_chunk_shape((2, 4, 2000), 500, set()) == (1, 1, 500)
     assert auto_chunk_shape((3, 8, 10), 1000, {0}) == (1, 8, 10)
+
+
+def test_a_solver_setting_axis_runs_each_chunk_with_its_own_setting(tmp_path):
+    from tests.conftest import make_config
+    from pipeline.plan import make_plan
+    from pipeline.tasks import compute_chunk
+
+    (tmp_path / "conf" / "study").mkdir(parents=True)
+    (tmp_path / "conf" / "study" / "solver_axis.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - quickstart\nstudy:\n  axes:\n    transient:\n"
+        "      param: solver.transient_periods\n      values: [20, 60]\n")
+    base = ["study.axes.frequency.linspace=[0.6,1.8,5]", "solver.kept_periods=8", "solver.max_period=4", "study.series=[]"]
+    swept = make_plan(make_config(tmp_path, f"hydra.searchpath=[file://{tmp_path / 'conf'}]", "study=solver_axis", *base))
+    assert swept.grid.dims[-1] == "transient" and swept.grid.chunk_shape[-1] == 1
+    assert [c.shape[:-1] for c in swept.grid.chunks()] == [(2, 3, 5)] * 2
+    for i, transient in enumerate((20, 60)):
+        fixed = make_plan(make_config(tmp_path, *base, f"solver.transient_periods={transient}"))
+        assert fixed.grid.n_chunks == 1
+        expected, _ = compute_chunk(fixed, 0)
+        got, _ = compute_chunk(swept, i)
+        np.testing.assert_array_equal(got["poincare"][:, :, :, 0], expected["poincare"])
+    # the two settings really differ, so the comparison above can fail
+    assert not np.array_equal(compute_chunk(swept, 0)[0]["poincare"], compute_chunk(swept, 1)[0]["poincare"])

@@ -8,7 +8,8 @@ Reported:
 * fixed cost: a one-chunk study end to end (imports, cluster start, warm-cache compilation,
   store creation, figures), once with a fresh LocalCluster and once against the running one;
 * growing cost: pipeline wall time minus the fixed part, against the bare kernel time on the same
-  points (target: overhead <= 10 % of the kernel time);
+  points and against the integration time the run's own tasks report; and the marginal cost
+  between the two sizes (target: overhead <= 10 % of the kernel time);
 * peak RSS of every worker and of the client at both sizes (target: within 10 % of each other).
 
 The study uses the default solver settings (256 steps, 300 transient + 100 kept periods), so
@@ -142,6 +143,13 @@ def main() -> None:
             print(f"growing part {growing:6.1f} s against {name} ({reference:.1f} s): overhead {100 * overhead:+.1f} % "
                   f"(target <= 10 %) -> {'met' if overhead <= 0.10 else 'NOT met'}")
         small, large = results[args.points // 10], results[args.points]
+        # marginal cost between the two sizes: what grows with the work, with any per-figure or
+        # per-run cost that does not grow cancelled out
+        extra_wall = large[0] - small[0]
+        extra_integration = (large[4] - small[4]) / args.workers
+        marginal = (extra_wall - extra_integration) / extra_integration
+        print(f"marginal cost of the 10x larger grid: wall +{extra_wall:.1f} s, integration +{extra_integration:.1f} s "
+              f"per worker: overhead {100 * marginal:+.1f} % (target <= 10 %) -> {'met' if marginal <= 0.10 else 'NOT met'}")
         client_growth = large[2] / small[2] - 1
         worker_growth = max(large[3]) / max(small[3]) - 1
         print(f"peak RSS growth for a 10x grid: client {100 * client_growth:+.1f} %, worker {100 * worker_growth:+.1f} % "

@@ -8,6 +8,8 @@ one panel of the (small, integer) ``period`` variable at a time.
 from __future__ import annotations
 
 import itertools
+import os
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -123,12 +125,20 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
 
 
 def _chunk_blocks(panel: xr.DataArray, dim: str):
-    """(start, stop, values) of ``panel`` along ``dim``, one stored chunk at a time: memory stays
-    at one chunk and every chunk is decompressed once per pass."""
+    """(start, stop, values) of ``panel`` along ``dim``, one stored chunk at a time: every chunk
+    is decompressed once per pass, and at most one per core is held while the next ones load."""
     size = panel.encoding.get("preferred_chunks", {}).get(dim, panel.sizes[dim])
     bounds = list(range(0, panel.sizes[dim], size)) + [panel.sizes[dim]]
-    for start, stop in zip(bounds[:-1], bounds[1:]):
-        yield int(start), int(stop), panel.isel({dim: slice(start, stop)}).values
+    spans = list(zip(bounds[:-1], bounds[1:]))
+    workers = os.cpu_count() or 1
+    with ThreadPoolExecutor(workers) as pool:
+        loads = [pool.submit(lambda a, b: panel.isel({dim: slice(a, b)}).values, a, b) for a, b in spans[:workers]]
+        for i, (start, stop) in enumerate(spans):
+            block = loads[i].result()
+            loads[i] = None
+            if i + workers < len(spans):
+                loads.append(pool.submit(lambda a, b: panel.isel({dim: slice(a, b)}).values, *spans[i + workers]))
+            yield int(start), int(stop), block
 
 
 def _density_image(ax, edges_f: np.ndarray, edges_x: np.ndarray, hist: np.ndarray) -> None:

@@ -176,7 +176,7 @@ def store_path(cfg: Config) -> Path:
     return study_dir / "store.zarr"
 
 
-def check_writable(root: Path, needed_bytes: int) -> None:
+def check_writable(root: Path, needed_bytes: int, what: str = "the store") -> None:
     """Refuse a results root we cannot write to, or one without room for the store."""
     existing = root
     while not existing.exists():
@@ -185,8 +185,8 @@ def check_writable(root: Path, needed_bytes: int) -> None:
         raise ConfigError(f"results_root = {str(root)!r} is not writable")
     free = shutil.disk_usage(existing).free
     if needed_bytes > free:
-        raise ConfigError(f"the store would need about {needed_bytes / 2**30:.1f} GiB but results_root has "
-                          f"{free / 2**30:.1f} GiB free: allowed a smaller grid, fewer kept periods or another results_root")
+        raise ConfigError(f"{what} would need a store of up to {needed_bytes / 2**30:,.1f} GiB but results_root has "
+                          f"{free / 2**30:,.1f} GiB free: allowed a smaller grid, fewer kept periods or another results_root")
 
 
 __all__ = ["Config", "ConfigError", "ParameterError", "apply_schema", "validate_settings", "store_path",

@@ -162,6 +162,18 @@ def build_grid(study: StudyConfig, model: Model, solver: SolverConfig, chunk_poi
     return Grid(tuple(axes), auto_chunk_shape(shape, chunk_points, unit_dims))
 
 
+def axis_length(spec) -> int:
+    """How many values an axis spec asks for (1 for a malformed one, which build_grid reports)."""
+    if spec.cases is not None:
+        return max(len(spec.cases), 1)
+    if spec.values is not None:
+        return max(len(spec.values), 1)
+    if spec.linspace is not None and len(spec.linspace) == 3:
+        count = spec.linspace[2]
+        return int(count) if float(count).is_integer() and count >= 1 else 1
+    return 1
+
+
 def _build_axis(name: str, spec, key: str, model: Model, solver: SolverConfig) -> Axis:
     given = [k for k in ("values", "linspace", "cases") if getattr(spec, k) is not None]
     if len(given) != 1:

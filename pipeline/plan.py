@@ -9,7 +9,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -19,7 +19,7 @@ from gearmodels import RK4Settings
 from gearmodels.models import get_model
 from gearmodels.params import ParameterError
 from pipeline.config import Config, ConfigError, SolverConfig, validate_settings
-from pipeline.grid import Grid, build_grid
+from pipeline.grid import Grid, axis_length, build_grid
 
 #: config sections the hash covers: physics, grid and numerics; not executor, chunking or paths
 HASHED_KEYS = ("model.name", "model.params (all, defaults filled)", "model.initial_state",
@@ -53,10 +53,7 @@ class StudyPlan:
                            max_local_maxima=s.local_maxima_per_period)
 
     def estimated_store_bytes(self) -> int:
-        n_state = len(self.model.states)
-        per_point = self.solver.kept_periods * (n_state + 2 + self.solver.local_maxima_per_period) + 2
-        series = len(self.series_points) * self.solver.kept_periods * self.solver.steps_per_period * n_state
-        return 8 * (self.grid.size * per_point + series)
+        return store_bytes(self.grid.size, len(self.model.states), self.solver, len(self.series_points))
 
     def estimated_task_bytes(self) -> int:
         """Peak working memory of one task: tables, step buffer and outputs of one chunk."""
@@ -66,6 +63,18 @@ class StudyPlan:
         tables = steps * 3 * 4 * lanes
         outputs = self.solver.kept_periods * (n_state + 2 + self.solver.local_maxima_per_period) * lanes
         return 8 * (tables + 2 * outputs)
+
+
+def store_bytes(n_points: int, n_state: int, solver: SolverConfig, n_series: int) -> int:
+    """Uncompressed size of a store: its upper bound on disk."""
+    per_point = solver.kept_periods * (n_state + 2 + solver.local_maxima_per_period) + 2
+    series = n_series * solver.kept_periods * solver.steps_per_period * n_state
+    return 8 * (n_points * per_point + series)
+
+
+def grid_points(cfg: Config) -> int:
+    """The number of grid points the study's axes ask for, without expanding them."""
+    return math.prod(axis_length(spec) for spec in cfg.study.axes.values())
 
 
 def make_plan(cfg: Config) -> StudyPlan:
@@ -117,13 +126,19 @@ def _initial_state(cfg: Config, model) -> tuple[float, ...]:
 
 
 def _check_combinations(model, params: dict[str, Any], grid: Grid) -> None:
-    """Cross-parameter checks (e.g. stiffness harmonics) on every chunk's actual combinations."""
-    for chunk in grid.chunks():
-        values, _ = grid.lane_values(chunk.region)
-        try:
-            model.lane_arrays({**params, **values})
-        except ParameterError as exc:
-            raise ConfigError(str(exc)) from None
+    """Cross-parameter checks (e.g. stiffness harmonics) before any work.
+
+    Every named case meets the extremes of every swept axis: a bounded number of combinations
+    whatever the grid size, which catches every constraint that is monotone in each swept value.
+    """
+    corners = tuple(a if a.cases is not None or len(a) <= 2 else replace(a, values=(min(a.values), max(a.values)))
+                    for a in grid.axes)
+    small = Grid(corners, tuple(len(a) for a in corners))
+    values, _ = small.lane_values(small.chunk(0).region)
+    try:
+        model.lane_arrays({**params, **values})
+    except ParameterError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def _series_point(i: int, point: dict[str, Any], grid: Grid) -> tuple[int, ...]:

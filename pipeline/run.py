@@ -9,9 +9,10 @@ from pathlib import Path
 
 import psutil
 
-from pipeline.config import Config, ConfigError, check_writable, store_path
+from gearmodels.models import available_models, get_model
+from pipeline.config import Config, ConfigError, check_writable, store_path, validate_settings
 from pipeline.executor import open_client
-from pipeline.plan import StudyPlan, make_plan
+from pipeline.plan import StudyPlan, grid_points, make_plan, store_bytes
 from pipeline.store import create_or_open, done_mask
 from pipeline.tasks import run_chunk, task_key
 
@@ -20,14 +21,19 @@ log = logging.getLogger("pipeline")
 
 def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
     """Every check that can refuse the run, with nothing created yet."""
-    plan = make_plan(cfg)
+    validate_settings(cfg)
     path = store_path(cfg)
-    if cfg.stage == "plot":
-        if not path.exists():
-            raise ConfigError(f"stage = 'plot' needs a store, and {path} does not exist: run stage=run first")
-        return plan, path
+    if cfg.stage == "plot" and not path.exists():
+        raise ConfigError(f"stage = 'plot' needs a store, and {path} does not exist: run stage=run first")
     if not path.exists():
-        check_writable(path.parent, plan.estimated_store_bytes())
+        # sized from the axis specs, before a huge grid is ever expanded
+        n_state = len(get_model(cfg.model.name).states) if cfg.model.name in available_models() else 1
+        points = grid_points(cfg)
+        check_writable(path.parent, store_bytes(points, n_state, cfg.solver, len(cfg.study.series)),
+                       f"study.axes: {points:,} points x solver.kept_periods = {cfg.solver.kept_periods}")
+    plan = make_plan(cfg)
+    if cfg.stage == "plot":
+        return plan, path
     workers = (cfg.executor.n_workers or psutil.cpu_count()) * cfg.executor.threads_per_worker
     need = plan.estimated_task_bytes() * (workers if cfg.executor.kind == "local" else 1)
     available = psutil.virtual_memory().available

@@ -15,7 +15,7 @@ import numpy as np
 
 from gearmodels.models.base import Model
 from gearmodels.params import Param, ParameterError
-from pipeline.config import SHAPE_SETTINGS, ConfigError, SolverConfig, StudyConfig
+from pipeline.config import SHAPE_SETTINGS, Config, ConfigError, SolverConfig, StudyConfig, validate_settings
 
 SOLVER_PREFIX = "solver."
 
@@ -100,12 +100,13 @@ class Grid:
         solver_values: dict[str, np.ndarray] = {}
         for dim, (axis, sl) in enumerate(zip(self.axes, region)):
             picked = list(axis.values[sl])
-            expand = [1] * len(shape)
-            expand[dim] = len(picked)
 
-            def per_lane(column):
+            def per_lane(column, dim=dim):
+                """The values along axis ``dim``, repeated over the region's other axes."""
                 arr = np.empty(len(column), dtype=object)
                 arr[:] = column
+                expand = [1] * len(shape)
+                expand[dim] = len(column)
                 return np.broadcast_to(arr.reshape(expand), shape).ravel()
 
             if axis.cases is not None:
@@ -236,8 +237,6 @@ def _solver_axis_values(param: str, values: list, key: str, solver: SolverConfig
 
 
 def _probe_solver(solver: SolverConfig, key: str) -> None:
-    from pipeline.config import Config, validate_settings
-
     try:
         validate_settings(Config(solver=solver))
     except ConfigError as exc:

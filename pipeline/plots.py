@@ -83,7 +83,6 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
         label, what = f"Poincare {obs}", "stroboscopic samples"
     dims, panels = _panels(ds, plan, (faxis.name,))
     freq = ds[faxis.name].values.astype(float)
-    n_freq = freq.size
     edges_f = _frequency_edges(freq, plots.max_frequency_bins)
     rows, cols = _layout(len(panels), ds.sizes[dims[0]] if dims else 1)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False, sharex=True)
@@ -152,12 +151,13 @@ def _density_image(ax, edges_f: np.ndarray, edges_x: np.ndarray, hist: np.ndarra
         ax.pcolormesh(edges_f, edges_x, masked, cmap=_DENSITY, norm=norm, rasterized=True, shading="flat")
 
 
-def _frequency_edges(freq: np.ndarray, max_bins: int) -> np.ndarray:
-    """One bin per swept value when they are few enough, else ``max_bins`` uniform bins."""
+def _frequency_edges(freq: np.ndarray, max_bins: int | None = None) -> np.ndarray:
+    """One bin per swept value when they are few enough (or ``max_bins`` is None), else
+    ``max_bins`` uniform bins."""
     if freq.size == 1:
         return np.array([freq[0] - 0.5, freq[0] + 0.5])
     order = np.sort(freq)
-    if freq.size <= max_bins:
+    if max_bins is None or freq.size <= max_bins:
         mid = 0.5 * (order[1:] + order[:-1])
         return np.concatenate([[2 * order[0] - mid[0]], mid, [2 * order[-1] - mid[-1]]])
     return np.linspace(order[0], order[-1], max_bins + 1)
@@ -214,7 +214,7 @@ def _categorical_map(ax, x: np.ndarray, y: np.ndarray, values: np.ndarray, cmap,
     """An image when both axes are uniform (memory independent of the cell count), else a mesh."""
     order_x, order_y = np.argsort(x), np.argsort(y)
     x, y, values = x[order_x], y[order_y], values[np.ix_(order_y, order_x)]
-    ex, ey = _frequency_edges(x, 10**9), _frequency_edges(y, 10**9)
+    ex, ey = _frequency_edges(x), _frequency_edges(y)
     if _uniform(x) and _uniform(y):
         return ax.imshow(values, origin="lower", aspect="auto", interpolation="nearest",
                          extent=(ex[0], ex[-1], ey[0], ey[-1]), cmap=cmap, norm=norm)

@@ -10,7 +10,8 @@ defaults:
   - study: quickstart
   - override hydra/job_logging: stdout
 
-# all: compute pending chunks, then draw figures; run: compute only; plot: figures only
+# all: compute pending chunks, then draw figures; run: compute only; plot: figures only;
+# verify: check the store against its done records and this config
 stage: all
 # stores go to <results_root>/<study.name>/store.zarr, figures next to them
 results_root: results

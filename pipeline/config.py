@@ -99,7 +99,7 @@ class Config:
     progress: bool = True
 
 
-STAGES = ("all", "run", "plot")
+STAGES = ("all", "run", "plot", "verify")
 SOLVER_METHODS = ("rk4",)
 EXECUTOR_KINDS = ("local", "distributed")
 #: solver settings that define the store's shape: never a grid axis
@@ -181,8 +181,9 @@ def check_writable(root: Path, needed_bytes: int, what: str = "the store") -> No
     existing = root
     while not existing.exists():
         existing = existing.parent
-    if not os.access(existing, os.W_OK):
-        raise ConfigError(f"results_root = {str(root)!r} is not writable")
+    if not existing.is_dir() or not os.access(existing, os.W_OK):
+        raise ConfigError(f"results_root: {str(root)!r} cannot be created or written ({str(existing)!r} is not a "
+                          "writable directory): allowed a writable directory")
     free = shutil.disk_usage(existing).free
     if needed_bytes > free:
         raise ConfigError(f"{what} would need a store of up to {needed_bytes / 2**30:,.1f} GiB but results_root has "

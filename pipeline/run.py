@@ -12,19 +12,25 @@ import psutil
 from gearmodels.models import available_models, get_model
 from pipeline.config import Config, ConfigError, check_writable, store_path, validate_settings
 from pipeline.executor import open_client
+from pipeline.lock import store_lock
 from pipeline.plan import StudyPlan, grid_points, make_plan, store_bytes
 from pipeline.store import create_or_open, done_mask
 from pipeline.tasks import run_chunk, task_key
+from pipeline.verify import verify_store
 
 log = logging.getLogger("pipeline")
+
+
+class StoreProblems(RuntimeError):
+    """stage=verify found problems (exit status 1)."""
 
 
 def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
     """Every check that can refuse the run, with nothing created yet."""
     validate_settings(cfg)
     path = store_path(cfg)
-    if cfg.stage == "plot" and not path.exists():
-        raise ConfigError(f"stage = 'plot' needs a store, and {path} does not exist: run stage=run first")
+    if cfg.stage in ("plot", "verify") and not path.exists():
+        raise ConfigError(f"stage = {cfg.stage!r} needs a store, and {path} does not exist: run stage=run first")
     if not path.exists():
         # sized from the axis specs, before a huge grid is ever expanded
         n_state = len(get_model(cfg.model.name).states) if cfg.model.name in available_models() else 1
@@ -32,7 +38,7 @@ def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
         check_writable(path.parent, store_bytes(points, n_state, cfg.solver, len(cfg.study.series)),
                        f"study.axes: {points:,} points x solver.kept_periods = {cfg.solver.kept_periods}")
     plan = make_plan(cfg)
-    if cfg.stage == "plot":
+    if cfg.stage in ("plot", "verify"):
         return plan, path
     workers = (cfg.executor.n_workers or psutil.cpu_count()) * cfg.executor.threads_per_worker
     need = plan.estimated_task_bytes() * (workers if cfg.executor.kind == "local" else 1)
@@ -46,18 +52,26 @@ def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
 def run_study(cfg: Config) -> Path:
     """Run (or resume) the study ``cfg`` describes and draw its figures; return the store path."""
     plan, path = prepare(cfg)
+    if cfg.stage == "verify":
+        report = verify_store(path, plan)
+        for line in report.lines():
+            log.info("verify %s: %s", plan.study, line)
+        if report.problems:
+            raise StoreProblems(f"store {path} has {report.problems} problem(s), listed above")
+        return path
     if cfg.stage in ("all", "run"):
         existed = path.exists()
-        plan = create_or_open(path, plan)
-        pending = [cid for cid, done in enumerate(done_mask(path)) if not done]
-        log.info("study %s: %d points in %d chunks of %s, %d pending, store %s", plan.study, plan.grid.size,
-                 plan.grid.n_chunks, "x".join(map(str, plan.grid.chunk_shape)), len(pending), path)
+        with store_lock(path):
+            plan = create_or_open(path, plan)
+            pending = [cid for cid, done in enumerate(done_mask(path)) if not done]
+            log.info("study %s: %d points in %d chunks of %s, %d pending, store %s", plan.study, plan.grid.size,
+                     plan.grid.n_chunks, "x".join(map(str, plan.grid.chunk_shape)), len(pending), path)
+            if pending:
+                compute(cfg, plan, path, pending)
         if not pending:
             log.info("study %s is complete: nothing to compute", plan.study)
             if existed and cfg.stage == "all" and (path.parent / "figures").exists():
                 return path
-        else:
-            compute(cfg, plan, path, pending)
     if cfg.stage in ("all", "plot"):
         from pipeline.plots import make_figures
 

@@ -12,7 +12,9 @@ Layout (readable with plain ``xarray.open_zarr``):
 
 from __future__ import annotations
 
+import itertools
 import json
+import os
 import shutil
 import warnings
 from dataclasses import replace
@@ -189,16 +191,42 @@ def write_counts(path: Path) -> np.ndarray:
     return np.asarray(_open(path)[BOOKKEEPING]["writes"][:])
 
 
+def chunk_files(path: Path, array: zarr.Array, name: str, region: tuple[slice, ...]) -> list[Path]:
+    """The files of every zarr chunk of ``array`` that a grid region (chunk-aligned) covers."""
+    chunk_shape = array.metadata.chunk_grid.chunk_shape
+    first = tuple(s.start // c for s, c in zip(region, chunk_shape))
+    last = tuple(-(-s.stop // c) for s, c in zip(region, chunk_shape))
+    ranges = [range(a, b) for a, b in zip(first, last)]
+    ranges += [range(-(-n // c)) for n, c in zip(array.shape[len(region):], chunk_shape[len(region):])]
+    return [path / name / array.metadata.encode_chunk_key(index) for index in itertools.product(*ranges)]
+
+
+def _fsync(files: list[Path]) -> None:
+    for file in files:
+        fd = os.open(file, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
 def write_chunk(path: Path, chunk_id: int, region: tuple[slice, ...], data: dict[str, np.ndarray],
                 series: dict[int, np.ndarray]) -> None:
-    """Write one chunk's region of every gridded variable and its series points, then mark it
-    done. Chunks holding only the fill value are written too, so data presence is decidable."""
+    """Write one chunk's region of every gridded variable and its series points, make them
+    durable, then mark the chunk done. Chunks holding only the fill value are written too, so
+    data presence is decidable."""
     group = _open(path)
+    written = []
     for name, values in data.items():
         array = group[name].with_config({"write_empty_chunks": True})
         array[region + (slice(None),) * (values.ndim - len(region))] = values
+        written += chunk_files(path, array, name, region)
     for slot, values in series.items():
-        group["series"].with_config({"write_empty_chunks": True})[slot] = values
+        array = group["series"].with_config({"write_empty_chunks": True})
+        array[slot] = values
+        written += chunk_files(path, array, "series", (slice(slot, slot + 1),))
+    _fsync(written)  # a done mark is never set before the data it vouches for is on disk
     book = group[BOOKKEEPING]
     book["writes"][chunk_id] = int(book["writes"][chunk_id]) + 1
     book["done"][chunk_id] = True
+    _fsync(chunk_files(path, book["done"], f"{BOOKKEEPING}/done", (slice(chunk_id, chunk_id + 1),)))

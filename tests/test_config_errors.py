@@ -41,6 +41,7 @@ BAD = [
     (["stage=bogus"], "stage", "all, run, plot"),
     (["executor=distributed"], "executor.address", ""),
     (["executor.n_workers=0"], "executor.n_workers", ">= 1"),
+    (["results_root=/etc/passwd/results"], "results_root", "not a writable directory"),
 ]
 
 

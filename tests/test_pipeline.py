@@ -80,3 +80,51 @@ def test_store_from_a_different_config_is_refused(tiny):
     xr.testing.assert_identical(comparable(path), before)
     # executor, chunking and paths are not part of the config identity
     run_study(tiny("chunk_points=7", "executor.threads_per_worker=2"))
+
+
+def test_a_second_run_on_a_held_store_is_refused_and_a_stale_lock_is_taken_over(tiny):
+    import json
+    import os
+    import socket
+
+    from pipeline.lock import StoreLocked, lock_path, store_lock
+
+    cfg = tiny()
+    path = store_path(cfg)
+    with store_lock(path):
+        with pytest.raises(StoreLocked, match=f"in use by pid {os.getpid()} on {socket.gethostname()}"):
+            run_study(cfg)
+    assert not path.exists()
+    # a lock left by a process that no longer exists
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    lock_path(path).write_text(json.dumps({"host": socket.gethostname(), "pid": int(gone.stdout), "since": "then"}))
+    run_study(cfg)
+    assert done_mask(path).all() and not lock_path(path).exists()
+
+
+def test_verify_reports_a_crash_between_data_and_done_mark_and_the_rerun_repairs_it(tiny):
+    import zarr
+
+    from pipeline.run import StoreProblems
+    from pipeline.store import BOOKKEEPING
+    from pipeline.verify import verify_store
+
+    cfg = tiny()
+    path = run_study(cfg)
+    reference = comparable(path)
+    plan = make_plan(cfg)
+    assert verify_store(path, plan).problems == 0
+    book = zarr.open_group(str(path), mode="r+")[BOOKKEEPING]
+    book["done"][3] = False  # data written, done mark lost: as a crash between the two
+    report = verify_store(path, plan)
+    assert report.data_without_done == [3] and report.problems == 0
+    run_study(tiny("stage=run"))
+    assert write_counts(path).tolist() == [1, 1, 1, 2, 1, 1]  # only that chunk was recomputed
+    xr.testing.assert_identical(comparable(path), reference)
+    # a done mark whose data is missing, and a point marked ok holding NaN, are problems
+    (path / "x_max" / "c" / "1" / "0" / "0" / "0").unlink()
+    zarr.open_group(str(path), mode="r+")["poincare"][0, 0, 0, 5, 0] = np.nan
+    report = verify_store(path, plan)
+    assert report.done_without_data == [3] and report.nan_where_done == 1 and report.problems == 2
+    with pytest.raises(StoreProblems):
+        run_study(tiny("stage=verify"))

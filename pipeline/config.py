@@ -85,6 +85,17 @@ class ExecutorConfig:
     threads_per_worker: int = 1
     memory_limit: str = "auto"
     dashboard_address: Optional[str] = ":0"
+    # batch-queue clusters (kind slurm or pbs, through dask-jobqueue): per job
+    jobs: int = 1
+    cores: int = 1
+    memory: str = "4GB"
+    processes: int = 1
+    walltime: str = "01:00:00"
+    queue: Optional[str] = None
+    account: Optional[str] = None
+    job_extra_directives: list[str] = field(default_factory=list)
+    job_script_prologue: list[str] = field(default_factory=list)
+    scheduler_host: Optional[str] = None
 
 
 @dataclass
@@ -101,7 +112,7 @@ class Config:
 
 STAGES = ("all", "run", "plot", "verify")
 SOLVER_METHODS = ("rk4",)
-EXECUTOR_KINDS = ("local", "distributed")
+EXECUTOR_KINDS = ("local", "distributed", "slurm", "pbs")
 #: solver settings that define the store's shape: never a grid axis
 SHAPE_SETTINGS = ("kept_periods", "max_period", "local_maxima_per_period", "steps_per_period")
 _STUDY_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -162,6 +173,10 @@ def validate_settings(cfg: Config) -> None:
     if e.n_workers is not None:
         _check_int(e.n_workers, "executor.n_workers", 1)
     _check_int(e.threads_per_worker, "executor.threads_per_worker", 1)
+    if e.kind in ("slurm", "pbs"):
+        _check_int(e.jobs, "executor.jobs", 1)
+        _check_int(e.cores, "executor.cores", 1)
+        _check_int(e.processes, "executor.processes", 1, e.cores)
     if not _STUDY_NAME.match(cfg.study.name) or ".." in cfg.study.name:
         raise ConfigError(f"study.name = {cfg.study.name!r} is not allowed: letters, digits, '_', '-', '.' "
                           "(no path separators or '..'), starting with a letter or digit")

@@ -1,0 +1,31 @@
+"""Batch-queue executors are built from config (their jobs cannot be submitted here)."""
+
+import pytest
+
+from pipeline.config import ExecutorConfig
+from pipeline.executor import jobqueue_cluster
+from tests.conftest import make_config
+
+pytest.importorskip("dask_jobqueue")
+
+
+@pytest.mark.parametrize("kind, directive", [("slurm", "#SBATCH"), ("pbs", "#PBS")])
+def test_batch_cluster_job_script_follows_the_config(tmp_path, kind, directive):
+    cfg = make_config(tmp_path, f"executor={kind}", "executor.cores=4", "executor.processes=2", "executor.memory=8GB",
+                      "executor.queue=short", "executor.account=gears", "executor.walltime=00:30:00",
+                      "executor.scheduler_host=127.0.0.1", "executor.dashboard_address=null")
+    assert cfg.executor.kind == kind
+    cluster = jobqueue_cluster(cfg.executor)
+    try:
+        script = cluster.job_script()
+    finally:
+        cluster.close()
+    assert directive in script and "short" in script and "gears" in script and "00:30:00" in script
+    assert "--nworkers 2" in script and "--nthreads 2" in script and "tcp://127.0.0.1:" in script
+
+
+def test_batch_cluster_settings_are_checked():
+    from pipeline.config import Config, ConfigError, validate_settings
+
+    with pytest.raises(ConfigError, match="executor.processes = 8 is out of range: allowed in \\[1, 4\\]"):
+        validate_settings(Config(executor=ExecutorConfig(kind="slurm", cores=4, processes=8)))

@@ -56,13 +56,14 @@ class StudyPlan:
         return store_bytes(self.grid.size, len(self.model.states), self.solver, len(self.series_points))
 
     def estimated_task_bytes(self) -> int:
-        """Peak working memory of one task: tables, step buffer and outputs of one chunk."""
+        """Peak working memory of one task: the chunk's records (computed, then reshaped and
+        encoded for the store) and the kernel tables, which are built per 256 lanes."""
         lanes = math.prod(self.grid.chunk_shape)
-        steps = self.solver.steps_per_period + 2
         n_state = len(self.model.states)
-        tables = steps * 3 * 4 * lanes
-        outputs = self.solver.kept_periods * (n_state + 2 + self.solver.local_maxima_per_period) * lanes
-        return 8 * (tables + 2 * outputs)
+        per_lane = self.solver.kept_periods * (n_state + 2 + self.solver.local_maxima_per_period) + 2
+        tables = (self.solver.steps_per_period + 2) * 3 * 4 * min(lanes, 256)
+        series = len(self.series_points) * self.solver.kept_periods * self.solver.steps_per_period * n_state
+        return 8 * (3 * lanes * per_lane + tables + series)
 
 
 def store_bytes(n_points: int, n_state: int, solver: SolverConfig, n_series: int) -> int:

@@ -44,8 +44,9 @@ def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
     need = plan.estimated_task_bytes() * (workers if cfg.executor.kind == "local" else 1)
     available = psutil.virtual_memory().available
     if need > 0.8 * available:
-        raise ConfigError(f"chunk_points = {cfg.chunk_points} needs about {need / 2**30:.1f} GiB of task memory but "
-                          f"{available / 2**30:.1f} GiB is available: allowed a smaller chunk_points")
+        raise ConfigError(f"chunk_points = {cfg.chunk_points} with {workers} concurrent task(s) needs about "
+                          f"{need / 2**30:.1f} GiB of memory but {available / 2**30:.1f} GiB is available: "
+                          "allowed a smaller chunk_points or fewer executor.n_workers")
     return plan, path
 
 

@@ -42,6 +42,8 @@ BAD = [
     (["executor=distributed"], "executor.address", ""),
     (["executor.n_workers=0"], "executor.n_workers", ">= 1"),
     (["results_root=/etc/passwd/results"], "results_root", "not a writable directory"),
+    (["executor.n_workers=100000", "chunk_points=900"], "chunk_points = 900 with 100000 concurrent task(s)",
+     "fewer executor.n_workers"),
 ]
 
 

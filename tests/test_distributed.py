@@ -18,15 +18,16 @@ from tests.test_pipeline import comparable
 def scheduler(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     info = tmp_path / "scheduler.json"
-    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
-    procs = [subprocess.Popen(dask + ["--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file", str(info)],
+    dask = [sys.executable, "-m", "dask"]  # the `dask` command-line tool of this environment
+    procs = [subprocess.Popen(dask + ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                      "--scheduler-file", str(info)],
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
         deadline = time.time() + 60
         while not info.exists() and time.time() < deadline:
             time.sleep(0.2)
-        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file", str(info),
-                                       "--nworkers", "2", "--nthreads", "1", "--no-dashboard"],
+        procs.append(subprocess.Popen(dask + ["worker", "--scheduler-file", str(info),
+                                              "--nworkers", "2", "--nthreads", "1", "--no-dashboard"],
                                       env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         yield json.loads(info.read_text())["address"]
     finally:

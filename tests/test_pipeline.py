@@ -128,3 +128,19 @@ def test_verify_reports_a_crash_between_data_and_done_mark_and_the_rerun_repairs
     assert report.done_without_data == [3] and report.nan_where_done == 1 and report.problems == 2
     with pytest.raises(StoreProblems):
         run_study(tiny("stage=verify"))
+
+
+def test_diverging_lanes_are_recorded_and_never_stop_the_sweep(tiny):
+    from pipeline.verify import verify_store
+
+    # undamped, the light-load lanes near resonance grow past this bound; damped ones stay below
+    cfg = tiny("study.axes.damping.values=[0.0,0.03,0.07]", "solver.divergence_bound=3.0")
+    path = run_study(cfg)
+    ds = xr.open_zarr(path)
+    status, period = ds.status.values, ds.period.values
+    assert done_mask(path).all()
+    assert (status == 1).any() and (status == 0).any()
+    assert ((status == 1) == (period == -1)).all()
+    assert np.isnan(ds.poincare.values[status == 1]).all() and np.isfinite(ds.poincare.values[status == 0]).all()
+    report = verify_store(path, make_plan(cfg))
+    assert report.problems == 0 and report.diverged == int((status == 1).sum())

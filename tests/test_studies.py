@@ -1,0 +1,30 @@
+"""Every shipped study config composes, validates and integrates in a reduced size."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pipeline.cli import CONF_DIR
+from pipeline.plan import make_plan
+from pipeline.tasks import compute_chunk
+from tests.conftest import make_config
+
+STUDIES = sorted(p.stem for p in (CONF_DIR / "study").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("study", STUDIES)
+def test_shipped_study_runs_reduced(tmp_path, study):
+    cfg = make_config(tmp_path, f"study={study}", "solver.transient_periods=5", "solver.kept_periods=8",
+                      "solver.max_period=4")
+    full = make_plan(cfg)
+    for axis in cfg.study.axes.values():
+        if axis.linspace is not None:
+            axis.linspace = [axis.linspace[0], axis.linspace[1], 3]
+        elif axis.values is not None:
+            axis.values = axis.values[:2]
+    cfg = dataclasses.replace(cfg, study=dataclasses.replace(cfg.study, series=[]))
+    plan = make_plan(cfg)
+    assert plan.grid.dims == full.grid.dims and plan.grid.size <= full.grid.size
+    data, _ = compute_chunk(plan, 0)
+    assert (data["status"] == 0).all() and np.isfinite(data["poincare"]).all()

@@ -59,7 +59,9 @@ class PlotConfig:
 class StudyConfig:
     name: str = "quickstart"
     description: str = ""
-    axes: dict[str, AxisConfig] = field(default_factory=dict)
+    # untyped here so that `+study.axes.<name>={...}` can add an axis from the command line;
+    # apply_schema checks every axis against AxisConfig
+    axes: dict[str, Any] = field(default_factory=dict)
     series: list[dict[str, Any]] = field(default_factory=list)
     plots: PlotConfig = field(default_factory=PlotConfig)
 
@@ -132,9 +134,21 @@ def apply_schema(cfg: DictConfig) -> Config:
     """Check types and unknown keys of a composed config against :class:`Config`."""
     try:
         merged = OmegaConf.merge(OmegaConf.structured(Config), cfg)
-        return OmegaConf.to_object(merged)
+        config = OmegaConf.to_object(merged)
     except OmegaConfBaseException as exc:
         raise ConfigError(one_line(exc)) from exc
+    axes = {}
+    for name, spec in config.study.axes.items():
+        try:
+            axes[name] = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(AxisConfig), spec))
+        except OmegaConfBaseException as exc:
+            key = f"study.axes.{name}" + (f".{exc.full_key}" if getattr(exc, "full_key", None) else "")
+            raise ConfigError(f"{key}: {str(exc.msg or exc).strip().splitlines()[0]}") from exc
+        except ValueError as exc:  # not a mapping
+            raise ConfigError(f"study.axes.{name} = {spec!r} is not allowed: a mapping with param and "
+                              "values / linspace, or cases") from exc
+    config.study.axes = axes
+    return config
 
 
 def _check_int(value: int, key: str, lower: int, upper: int | None = None) -> None:

@@ -41,6 +41,8 @@ BAD = [
     (["stage=bogus"], "stage", "all, run, plot"),
     (["executor=distributed"], "executor.address", ""),
     (["executor.n_workers=0"], "executor.n_workers", ">= 1"),
+    (["+study.axes.backlash={param: b, valuez: [0.5, 1.0]}"], "study.axes.backlash.valuez", "not in 'AxisConfig'"),
+    (["+study.axes.backlash=3"], "study.axes.backlash", "a mapping with param"),
     (["results_root=/etc/passwd/results"], "results_root", "not a writable directory"),
     (["executor.n_workers=100000", "chunk_points=900"], "chunk_points = 900 with 100000 concurrent task(s)",
      "fewer executor.n_workers"),

@@ -51,12 +51,9 @@ def test_a_solver_setting_axis_runs_each_chunk_with_its_own_setting(tmp_path):
     from pipeline.plan import make_plan
     from pipeline.tasks import compute_chunk
 
-    (tmp_path / "conf" / "study").mkdir(parents=True)
-    (tmp_path / "conf" / "study" / "solver_axis.yaml").write_text(
-        "# @package _global_\ndefaults:\n  - quickstart\nstudy:\n  axes:\n    transient:\n"
-        "      param: solver.transient_periods\n      values: [20, 60]\n")
     base = ["study.axes.frequency.linspace=[0.6,1.8,5]", "solver.kept_periods=8", "solver.max_period=4", "study.series=[]"]
-    swept = make_plan(make_config(tmp_path, f"hydra.searchpath=[file://{tmp_path / 'conf'}]", "study=solver_axis", *base))
+    # an axis added from the command line
+    swept = make_plan(make_config(tmp_path, *base, "+study.axes.transient={param: solver.transient_periods, values: [20, 60]}"))
     assert swept.grid.dims[-1] == "transient" and swept.grid.chunk_shape[-1] == 1
     assert [c.shape[:-1] for c in swept.grid.chunks()] == [(2, 3, 5)] * 2
     for i, transient in enumerate((20, 60)):

@@ -44,13 +44,11 @@ class StudyPlan:
         # workers as a fresh function that numba's cache cannot serve
         return get_model(self.model_name)
 
-    def rk4_settings(self, overrides: dict[str, Any] | None = None) -> RK4Settings:
+    def solver_for(self, overrides: dict[str, Any] | None = None) -> SolverConfig:
+        """The solver settings of a chunk: the study's, with its solver-axis values applied."""
         # axis values arrive as floats; each setting keeps its declared type
         typed = {k: type(getattr(self.solver, k))(v) for k, v in (overrides or {}).items()}
-        s = SolverConfig(**{**asdict(self.solver), **typed})
-        return RK4Settings(steps_per_period=s.steps_per_period, transient_periods=s.transient_periods,
-                           kept_periods=s.kept_periods, divergence_bound=s.divergence_bound,
-                           max_local_maxima=s.local_maxima_per_period)
+        return SolverConfig(**{**asdict(self.solver), **typed})
 
     def estimated_store_bytes(self) -> int:
         return store_bytes(self.grid.size, len(self.model.states), self.solver, len(self.series_points))
@@ -64,6 +62,13 @@ class StudyPlan:
         tables = (self.solver.steps_per_period + 2) * 3 * 4 * min(lanes, 256)
         series = len(self.series_points) * self.solver.kept_periods * self.solver.steps_per_period * n_state
         return 8 * (3 * lanes * per_lane + tables + series)
+
+
+def rk4_settings(s: SolverConfig) -> RK4Settings:
+    """The integrator's part of the solver settings."""
+    return RK4Settings(steps_per_period=s.steps_per_period, transient_periods=s.transient_periods,
+                       kept_periods=s.kept_periods, divergence_bound=s.divergence_bound,
+                       max_local_maxima=s.local_maxima_per_period)
 
 
 def store_bytes(n_points: int, n_state: int, solver: SolverConfig, n_series: int) -> int:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from gearmodels import detect_period, integrate_lanes
-from pipeline.plan import StudyPlan
+from pipeline.plan import StudyPlan, rk4_settings
 from pipeline.store import write_chunk
 
 
@@ -24,19 +24,17 @@ def compute_chunk(plan: StudyPlan, chunk_id: int) -> tuple[dict[str, np.ndarray]
     chunk = grid.chunk(chunk_id)
     values, solver_values = grid.lane_values(chunk.region)
     # solver-setting axes have chunk size 1, so a chunk holds a single value of each
-    settings = plan.rk4_settings({k: v[0].item() for k, v in solver_values.items()})
+    solver = plan.solver_for({k: v[0].item() for k, v in solver_values.items()})
     lanes_of_series = {}
     for slot, point in enumerate(plan.series_points):
         local = tuple(i - s.start for i, s in zip(point, chunk.region))
         if all(0 <= i < n for i, n in zip(local, chunk.shape)):
             lanes_of_series[slot] = int(np.ravel_multi_index(local, chunk.shape))
-    out = integrate_lanes(plan.model, {**plan.params, **values}, settings,
+    out = integrate_lanes(plan.model, {**plan.params, **values}, rk4_settings(solver),
                           np.asarray(plan.initial_state), series_lanes=list(lanes_of_series.values()))
     obs = plan.model.observable
-    solver = plan.solver
     period = detect_period(out.poincare[:, :, obs], out.x_max, out.x_min, solver.max_period,
-                           rtol=settings_value(solver_values, "period_rtol", solver.period_rtol),
-                           atol=settings_value(solver_values, "period_atol", solver.period_atol))
+                           rtol=solver.period_rtol, atol=solver.period_atol)
     shape = chunk.shape
     data = {
         "poincare": out.poincare.reshape(shape + out.poincare.shape[1:]),
@@ -49,10 +47,6 @@ def compute_chunk(plan: StudyPlan, chunk_id: int) -> tuple[dict[str, np.ndarray]
         data["local_maxima"] = out.local_maxima.reshape(shape + out.local_maxima.shape[1:])
     series = {slot: out.series[i] for i, slot in enumerate(lanes_of_series)}
     return data, series
-
-
-def settings_value(solver_values: dict, name: str, default: float) -> float:
-    return float(solver_values[name][0]) if name in solver_values else default
 
 
 def run_chunk(plan: StudyPlan, store: str, chunk_id: int) -> tuple[float, float]:

@@ -19,6 +19,9 @@ results_root: results
 # an existing store keeps the chunking it was made with
 chunk_points: 4096
 progress: true
+# a store whose finished chunks were computed by other physics or numerics code (gearmodels/,
+# pipeline/plan.py, grid.py, tasks.py) is refused on resume; true mixes them, recorded per chunk
+resume_with_changed_code: false
 
 # per-point nonlinear analyses, off unless a study asks (docs/models.md: "Lyapunov exponents",
 # "Motion classification"); stored as lyapunov, lyapunov_per_period, zero_one_K and motion

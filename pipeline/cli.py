@@ -65,15 +65,18 @@ def preflight(overrides: list[str]) -> None:
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def hydra_main(cfg: DictConfig) -> None:
-    from pipeline.run import StoreProblems, run_study
+    from pipeline.run import RunFailed, StoreProblems, run_study
 
     try:
         path = run_study(apply_schema(cfg))
     except ConfigError as exc:
         _fail(str(exc))
-    except StoreProblems as exc:
+    except (StoreProblems, RunFailed) as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(1)
+    except KeyboardInterrupt:
+        print("interrupted: chunks finished so far are kept; run the same command again to resume", file=sys.stderr)
+        sys.exit(130)
     log.info("store: %s", path)
 
 

@@ -156,6 +156,9 @@ class ExecutorConfig:
     threads_per_worker: int = 1
     memory_limit: str = "auto"
     dashboard_address: Optional[str] = ":0"
+    # a run fails (finished chunks kept) when the cluster has had no worker, or the scheduler has
+    # been unreachable, for this many seconds
+    lost_workers_timeout: float = 60.0
     # batch-queue clusters (kind slurm or pbs, through dask-jobqueue): per job
     jobs: int = 1
     cores: int = 1
@@ -180,6 +183,8 @@ class Config:
     results_root: str = "results"
     chunk_points: int = 4096
     progress: bool = True
+    # resume a store whose finished chunks were computed by other physics or numerics code
+    resume_with_changed_code: bool = False
 
 
 STAGES = ("all", "run", "plot", "verify", "continuation")
@@ -262,6 +267,9 @@ def validate_settings(cfg: Config) -> None:
     if e.n_workers is not None:
         _check_int(e.n_workers, "executor.n_workers", 1)
     _check_int(e.threads_per_worker, "executor.threads_per_worker", 1)
+    if not (math.isfinite(e.lost_workers_timeout) and e.lost_workers_timeout > 0):
+        raise ConfigError(f"executor.lost_workers_timeout = {e.lost_workers_timeout} is out of range: allowed a "
+                          "finite number of seconds > 0")
     if e.kind in ("slurm", "pbs"):
         _check_int(e.jobs, "executor.jobs", 1)
         _check_int(e.cores, "executor.cores", 1)

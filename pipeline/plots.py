@@ -8,6 +8,7 @@ one panel of the (small, integer) ``period`` variable at a time.
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import textwrap
 import os
@@ -28,8 +29,10 @@ from gearmodels.classify import (CHAOTIC, DIVERGED, LONG_PERIODIC, MOTION_CODES,
 from gearmodels.basins import DIVERGED_LABEL, NOT_COMPUTED_LABEL, NOT_PERIODIC_LABEL, identify_attractors  # noqa: E402
 from gearmodels.periodicity import DIVERGED as DIVERGED_PERIOD  # noqa: E402
 
+from pipeline.outputs import record_figures, replacing, write_text  # noqa: E402
 from pipeline.config import PlotConfig  # noqa: E402
 from pipeline.plan import StudyPlan  # noqa: E402
+from pipeline.store import done_mask  # noqa: E402
 
 # a single sample must stay visible: the density scale starts at mid-grey
 _DENSITY = ListedColormap(plt.get_cmap("Greys")(np.linspace(0.55, 1.0, 256)))
@@ -164,10 +167,11 @@ def _bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, 
     return drawn
 
 
-def _save(fig, path: Path, dpi: int, tight: bool) -> Path:
+def _save(fig, path: Path, dpi: int, tight: bool, **options) -> Path:
     if tight:  # constrained-layout figures (with a shared colour bar) arrange themselves
         fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    with replacing(path) as temporary:
+        fig.savefig(temporary, dpi=dpi, format=path.suffix[1:], **options)
     plt.close(fig)
     return path
 
@@ -492,9 +496,7 @@ def lyapunov_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
     fig.suptitle(f"{plan.study}: largest Lyapunov exponent\n({plan.analysis.averaging_periods} averaging periods) "
                  "and bifurcation diagram", fontsize=10)
     fig.tight_layout(rect=(0, 0.1 / rows if shown else 0, 1, 1))
-    fig.savefig(out / "lyapunov.png", dpi=150)
-    plt.close(fig)
-    return out / "lyapunov.png"
+    return _save(fig, out / "lyapunov.png", dpi=150, tight=False)
 
 
 def intensity_map_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path) -> Path | None:
@@ -546,14 +548,13 @@ def write_table(out: Path, stem: str, header: list[str], rows: list[list]) -> li
     def cell(v):
         return f"{v:.6g}" if isinstance(v, (float, np.floating)) else str(v)
 
-    with open(out / f"{stem}.csv", "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(header)
-        writer.writerows([[cell(v) for v in row] for row in rows])
+    table = io.StringIO(newline="")
+    writer = csv.writer(table)
+    writer.writerow(header)
+    writer.writerows([[cell(v) for v in row] for row in rows])
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
-    (out / f"{stem}.md").write_text("\n".join(lines) + "\n")
-    return [out / f"{stem}.csv", out / f"{stem}.md"]
+    return [write_text(out / f"{stem}.csv", table.getvalue()), write_text(out / f"{stem}.md", "\n".join(lines) + "\n")]
 
 
 def _motion_name(ds: xr.Dataset, selection: dict) -> str:
@@ -663,7 +664,8 @@ def basins_outputs(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path
 
 
 def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig) -> list[Path]:
-    """Draw every figure the study's grid supports into ``<study dir>/figures``."""
+    """Draw every figure the study's grid supports into ``<study dir>/figures``, then record them
+    in its manifest (so a drawing interrupted half-way is redrawn by the next run)."""
     out = store.parent / "figures"
     out.mkdir(exist_ok=True)
     # chunks=None: plain lazy indexing, each read goes straight to zarr without a dask graph
@@ -673,4 +675,6 @@ def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig) -> list[Path]:
                 lyapunov_figure(ds, plan, plots, out), intensity_map_figure(ds, plan, plots, out),
                 *points_table(ds, plan, out), *motion_summary(ds, plan, plots, out),
                 *basins_outputs(ds, plan, plots, out)]
-    return [p for p in made if p is not None]
+    made = [p for p in made if p is not None]
+    record_figures(out, plan.config_hash, done_mask(store), made)
+    return made

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import math
 import time
 from pathlib import Path
 
@@ -13,10 +12,12 @@ from gearmodels.models import available_models, get_model
 from pipeline.config import Config, ConfigError, check_writable, store_path, validate_settings
 from pipeline.continuation import check_continuation, continuation_due
 from pipeline.executor import open_client
+from pipeline.outputs import figures_current
 from pipeline.lock import store_lock
 from pipeline.plan import StudyPlan, grid_points, make_plan, store_bytes
-from pipeline.store import create_or_open, done_mask
-from pipeline.tasks import run_chunk, task_key
+from pipeline.fingerprint import code_fingerprint
+from pipeline.store import code_index_for_run, create_or_open, done_mask
+from pipeline.tasks import CodeMismatch, run_chunk, task_key
 from pipeline.verify import verify_store
 
 log = logging.getLogger("pipeline")
@@ -24,6 +25,10 @@ log = logging.getLogger("pipeline")
 
 class StoreProblems(RuntimeError):
     """stage=verify found problems (exit status 1)."""
+
+
+class RunFailed(RuntimeError):
+    """The run could not finish (exit status 1); what it finished is kept in the store."""
 
 
 def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
@@ -71,15 +76,20 @@ def run_study(cfg: Config) -> Path:
             log.info("study %s: %d points in %d chunks of %s, %d pending, store %s", plan.study, plan.grid.size,
                      plan.grid.n_chunks, "x".join(map(str, plan.grid.chunk_shape)), len(pending), path)
             if pending:
-                compute(cfg, plan, path, pending)
+                code_index = code_index_for_run(path, code_fingerprint(), cfg.resume_with_changed_code)
+                compute(cfg, plan, path, pending, code_index)
         if not pending:
             log.info("study %s is complete: nothing to compute", plan.study)
-            if (existed and cfg.stage == "all" and (path.parent / "figures").exists()
+            if (existed and cfg.stage == "all" and figures_current(path.parent / "figures", plan.config_hash)
                     and not continuation_due(cfg, plan, path)):
                 return path
     if cfg.stage in ("all", "plot"):
         from pipeline.plots import make_figures
 
+        done = done_mask(path)
+        if not done.all():
+            log.warning("store %s has %d of %d chunks done: the figures show the computed points only (stage=run "
+                        "finishes the study)", path, done.sum(), done.size)
         for figure in make_figures(path, plan, cfg.study.plots):
             log.info("figure %s", figure)
     if cfg.stage == "continuation" or continuation_due(cfg, plan, path):
@@ -90,35 +100,99 @@ def run_study(cfg: Config) -> Path:
     return path
 
 
-def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int]) -> None:
-    """Integrate the pending chunks on the configured Dask cluster, with a progress bar."""
+def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_index: int) -> None:
+    """Integrate the pending chunks on the configured Dask cluster, with a progress bar.
+
+    Each future is released as soon as it is read: a finished task's result never has to outlive
+    it, so a worker's death does not make the scheduler recompute the chunks that worker finished.
+    The run ends by checking that every chunk it was asked for is marked done in the store.
+    """
     from distributed import as_completed
     from tqdm import tqdm
 
     start = time.perf_counter()
-    failed = []
+    failed, outcomes = [], []
+    expected_code = code_fingerprint()["fingerprint"]
     with open_client(cfg.executor) as client:
-        plan_future = client.scatter(plan, broadcast=True)
-        futures = [client.submit(run_chunk, plan_future, str(path), cid, key=task_key(plan, cid), retries=2,
-                                 pure=False) for cid in pending]
+        # the plan travels with each task (it is small): no scattered copy that dies with its workers
+        tasks = as_completed([client.submit(run_chunk, plan, str(path), cid, code_index, expected_code,
+                                            key=task_key(plan, path, cid), retries=2, pure=False)
+                              for cid in pending])
+        watch = ClusterWatch(client, cfg.executor)
         total = plan.grid.n_chunks
         with tqdm(total=total, initial=total - len(pending), unit="chunk", desc=plan.study,
                   disable=not cfg.progress, smoothing=0.1) as bar:
-            integrating = writing = 0.0
-            for future in as_completed(futures):
+            for future in _completed(tasks, watch):
+                if future.status == "cancelled":
+                    raise RunFailed(f"lost the Dask scheduler ({watch.where}): chunks finished so far are kept, "
+                                    "run the same command again to resume")
                 if future.status == "error":
-                    failed.append((future.key, future.exception()))
+                    exc = future.exception()
+                    if isinstance(exc, CodeMismatch):
+                        raise RunFailed(str(exc))
+                    failed.append((future.key, exc))
                 else:
-                    seconds = future.result()
-                    integrating += seconds[0]
-                    writing += seconds[1]
+                    outcome = future.result()
+                    if outcome.storage_error:
+                        raise RunFailed(f"the store cannot be written: {outcome.storage_error}; chunks finished "
+                                        "so far are kept, run the same command again once it can")
+                    outcomes.append(outcome)
+                future.release()
                 bar.update(1)
     elapsed = time.perf_counter() - start
-    failed_ids = {int(key.rsplit("-", 1)[1]) for key, _ in failed}
-    points = sum(math.prod(plan.grid.chunk(cid).shape) for cid in pending if cid not in failed_ids)
-    log.info("computed %d chunks (%d points) in %.1f s; summed over tasks: integration %.1f s, store writes %.1f s",
-             len(pending) - len(failed), points, elapsed, integrating, writing)
+    computed = [o for o in outcomes if not o.already_done]
+    log.info("computed %d chunks in %.1f s (%d already done); summed over tasks: integration %.1f s, store writes "
+             "%.1f s", len(computed), elapsed, len(outcomes) - len(computed), sum(o.integrating for o in computed),
+             sum(o.writing for o in computed))
     if failed:
         key, exc = failed[0]
-        raise RuntimeError(f"{len(failed)} chunk(s) failed after retries (first: {key}: {exc!r}); finished "
-                           "chunks are kept, run the same command again to retry the rest")
+        raise RunFailed(f"{len(failed)} chunk(s) failed after retries (first: {key}: {exc!r}); finished chunks are "
+                        "kept, run the same command again to retry the rest")
+    done = done_mask(path)
+    missing = [cid for cid in pending if not done[cid]]
+    if missing:
+        raise RunFailed(f"{len(missing)} of the {len(pending)} chunk(s) this run computed are not marked done in "
+                        f"{path} (first: chunk {missing[0]}): the results went elsewhere; run the same command "
+                        "again to compute them")
+
+
+def _completed(tasks, watch: "ClusterWatch"):
+    """The futures of ``tasks`` as they complete, checking the cluster's health while waiting."""
+    while not tasks.is_empty():
+        batch = tasks.next_batch(block=False)
+        if batch:
+            yield from batch
+        else:
+            watch.check()
+            time.sleep(0.1)
+
+
+class ClusterWatch:
+    """Fails the run when the cluster cannot make progress: no worker for ``lost_workers_timeout``
+    seconds, or the scheduler unreachable as long."""
+
+    POLL = 2.0  # seconds between asking the scheduler for its workers
+
+    def __init__(self, client, executor):
+        self.client, self.timeout = client, executor.lost_workers_timeout
+        self.where = executor.address or "local cluster"
+        self.last_checked = self.healthy_since = time.monotonic()
+
+    def check(self) -> None:
+        now = time.monotonic()
+        if now - self.last_checked < self.POLL:
+            return
+        self.last_checked = now
+        problem = None
+        try:
+            if self.client.status != "running":
+                problem = f"lost the Dask scheduler ({self.where})"
+            elif not self.client.scheduler_info(n_workers=-1)["workers"]:
+                problem = f"no Dask worker left on {self.where}"
+        except (OSError, TimeoutError):
+            problem = f"lost the Dask scheduler ({self.where})"
+        if problem is None:
+            self.healthy_since = now
+        elif now - self.healthy_since > self.timeout:
+            raise RunFailed(f"{problem} for {self.timeout:g} s (executor.lost_workers_timeout): chunks finished so "
+                            "far are kept, run the same command again to resume")

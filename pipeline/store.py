@@ -8,8 +8,9 @@ Layout (readable with plain ``xarray.open_zarr``):
   task owning a point is the only writer of its chunk; ``series_output`` over
   ``(series_point, sample, output)``, chunked alike, when the model declares outputs (the dynamic
   mesh force first);
-* a ``_pipeline`` group (invisible to xarray) holding the per-chunk ``done`` record and a write
-  count. A chunk is marked done only after all its data is written.
+* a ``_pipeline`` group (invisible to xarray) holding the per-chunk ``done`` record, a write
+  count and the index of the code fingerprint (pipeline/fingerprint.py) that computed the chunk.
+  A chunk is marked done only after all its data is written.
 """
 
 from __future__ import annotations
@@ -31,11 +32,13 @@ from zarr.codecs import BloscCodec
 from gearmodels.classify import MOTION_CODES
 from gearmodels.periodicity import DIVERGED, NOT_PERIODIC
 from pipeline.config import ConfigError
+from pipeline.fingerprint import code_fingerprint, describe_change
 from pipeline.plan import HASHED_KEYS, StudyPlan
 from pipeline.provenance import provenance
 
 BOOKKEEPING = "_pipeline"
 NOT_COMPUTED = -2  # fill of the integer variables until their chunk is written
+UNKNOWN_CODE = -1  # a chunk's code index before it is computed
 # lz4 with byte shuffle: about as compact as zstd on these float records, faster both ways
 _FAST_CODEC = BloscCodec(cname="lz4", clevel=5, shuffle="shuffle")
 #: attrs that differ between two otherwise identical stores
@@ -240,6 +243,7 @@ def create_or_open(path: Path, plan: StudyPlan) -> StudyPlan:
     n_chunks = plan.grid.n_chunks
     book.create_array("done", shape=(n_chunks,), chunks=(1,), dtype=bool, fill_value=False)
     book.create_array("writes", shape=(n_chunks,), chunks=(1,), dtype=np.int32, fill_value=0)
+    _create_code_record(book, n_chunks, [code_fingerprint()])
     with warnings.catch_warnings():
         # consolidated metadata is what lets plain xarray.open_zarr open the store without a warning
         warnings.filterwarnings("ignore", "Consolidated metadata", category=UserWarning)
@@ -248,12 +252,57 @@ def create_or_open(path: Path, plan: StudyPlan) -> StudyPlan:
     return plan
 
 
+def _create_code_record(book, n_chunks: int, fingerprints: list[dict]) -> None:
+    """Per chunk, the index into ``code_fingerprints`` of the code that computed it (-1: none yet)."""
+    book.create_array("code", shape=(n_chunks,), chunks=(1,), dtype=np.int16, fill_value=UNKNOWN_CODE)
+    book.attrs["code_fingerprints"] = fingerprints
+
+
+def code_records(path: Path) -> tuple[list[dict], np.ndarray | None]:
+    """The fingerprints a store's chunks were computed with and, per chunk, the index of its own
+    (None for a store written before fingerprints were recorded)."""
+    book = _open(path)[BOOKKEEPING]
+    if "code" not in book:
+        return [], None
+    return list(book.attrs["code_fingerprints"]), np.asarray(book["code"][:])
+
+
+def code_index_for_run(path: Path, current: dict, allow_change: bool) -> int:
+    """The index under which this run records its code, refusing to resume a store whose done
+    chunks another code computed unless ``allow_change`` (then the mix is recorded per chunk)."""
+    fingerprints, per_chunk = code_records(path)
+    known = [f["fingerprint"] for f in fingerprints]
+    if current["fingerprint"] in known:
+        return known.index(current["fingerprint"])
+    done = done_mask(path)
+    if done.any() and not allow_change:
+        if per_chunk is None:
+            what = "an earlier version of the code that recorded no fingerprint"
+        else:
+            latest = fingerprints[int(per_chunk[done].max())]
+            what = (f"code {latest['fingerprint']} (version {latest['version']}, commit {latest['commit']}), which "
+                    f"differs from this code ({current['fingerprint']}) in {describe_change(latest, current)}")
+        raise ConfigError(f"store {path} holds {int(done.sum())} chunk(s) computed by {what}: resuming would mix "
+                          "results of two codes; allowed another study.name or results_root for a new store, or "
+                          "resume_with_changed_code=true to mix them knowingly (recorded per chunk)")
+    book = _open(path)[BOOKKEEPING]
+    if per_chunk is None:
+        _create_code_record(book, done.size, [current])
+        return 0
+    book.attrs["code_fingerprints"] = fingerprints + [current]
+    return len(fingerprints)
+
+
 def _open(path: Path):
     return zarr.open_group(str(path), mode="r+", zarr_format=3)
 
 
 def done_mask(path: Path) -> np.ndarray:
     return np.asarray(_open(path)[BOOKKEEPING]["done"][:], dtype=bool)
+
+
+def is_done(path: Path, chunk_id: int) -> bool:
+    return bool(_open(path)[BOOKKEEPING]["done"][chunk_id])
 
 
 def write_counts(path: Path) -> np.ndarray:
@@ -280,10 +329,10 @@ def _fsync(files: list[Path]) -> None:
 
 
 def write_chunk(path: Path, chunk_id: int, region: tuple[slice, ...], data: dict[str, np.ndarray],
-                series: dict[str, dict[int, np.ndarray]]) -> None:
+                series: dict[str, dict[int, np.ndarray]], code_index: int = 0) -> None:
     """Write one chunk's region of every gridded variable and its series points (per series
-    variable, by slot), make them durable, then mark the chunk done. Chunks holding only the
-    fill value are written too, so data presence is decidable."""
+    variable, by slot), make them durable, then record the code that computed it and mark the
+    chunk done. Chunks holding only the fill value are written too, so data presence is decidable."""
     group = _open(path)
     written = []
     for name, values in data.items():
@@ -300,5 +349,8 @@ def write_chunk(path: Path, chunk_id: int, region: tuple[slice, ...], data: dict
     _fsync(written)  # a done mark is never set before the data it vouches for is on disk
     book = group[BOOKKEEPING]
     book["writes"][chunk_id] = int(book["writes"][chunk_id]) + 1
+    if "code" in book:
+        book["code"][chunk_id] = code_index
+        _fsync(chunk_files(path, book["code"], f"{BOOKKEEPING}/code", (slice(chunk_id, chunk_id + 1),)))
     book["done"][chunk_id] = True
     _fsync(chunk_files(path, book["done"], f"{BOOKKEEPING}/done", (slice(chunk_id, chunk_id + 1),)))

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import errno
+import hashlib
+import socket
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -13,12 +17,20 @@ from gearmodels.integrate import STATUS_OK
 from gearmodels.lyapunov import LyapunovSettings, lyapunov_spectrum
 from gearmodels.sweeps import integrate_lines
 from pipeline.plan import StudyPlan, rk4_settings
-from pipeline.store import write_chunk
+from pipeline.fingerprint import code_fingerprint
+from pipeline.store import is_done, write_chunk
 
 
-def task_key(plan: StudyPlan, chunk_id: int) -> str:
-    """Deterministic Dask key: the same chunk of the same config is always the same task."""
-    return f"chunk-{plan.config_hash[:16]}-{chunk_id}"
+class CodeMismatch(RuntimeError):
+    """A worker runs other physics or numerics code than the client that planned the run."""
+
+
+def task_key(plan: StudyPlan, store: Path, chunk_id: int) -> str:
+    """Deterministic Dask key: the same chunk of the same config into the same store is always
+    the same task. The store is part of it: on a shared scheduler two studies of one config (or
+    one study under two results roots) must never be merged into one task."""
+    identity = hashlib.sha256(f"{Path(store).resolve()}\n{plan.config_hash}".encode()).hexdigest()
+    return f"chunk-{identity[:16]}-{chunk_id}"
 
 
 def compute_chunk(plan: StudyPlan, chunk_id: int) -> tuple[dict[str, np.ndarray], dict[str, dict[int, np.ndarray]]]:
@@ -92,13 +104,42 @@ def analyse_lanes(plan: StudyPlan, params: dict, solver, out, period: np.ndarray
     return result
 
 
-def run_chunk(plan: StudyPlan, store: str, chunk_id: int) -> tuple[float, float]:
+@dataclass(frozen=True)
+class ChunkOutcome:
+    """What a task reports: where its time went, or why it did nothing."""
+
+    integrating: float = 0.0
+    writing: float = 0.0
+    already_done: bool = False
+    storage_error: str | None = None  # the store cannot take writes (disk full, read-only, quota)
+
+
+#: errors of the store's file system that no retry can cure
+_STORAGE_ERRNOS = {errno.ENOSPC, errno.EROFS, errno.EDQUOT}
+
+
+def run_chunk(plan: StudyPlan, store: str, chunk_id: int, code_index: int = 0,
+              expected_code: str | None = None) -> ChunkOutcome:
     """Dask task: compute one chunk, write its region and mark it done.
 
-    Returns the seconds spent integrating and writing, so a run can say where its time went.
+    A chunk already marked done returns at once: a task that the scheduler runs again (its worker
+    died after the write, or a resumed run resubmits it) never recomputes finished work.
+    ``expected_code`` is the client's code fingerprint; a worker with other code refuses.
     """
+    path = Path(store)
+    if is_done(path, chunk_id):
+        return ChunkOutcome(already_done=True)
+    mine = code_fingerprint()["fingerprint"]
+    if expected_code is not None and mine != expected_code:
+        raise CodeMismatch(f"worker {socket.gethostname()} runs code {mine}, the client {expected_code}: install "
+                           "the same version of the project on every worker")
     start = time.perf_counter()
     data, series = compute_chunk(plan, chunk_id)
     computed = time.perf_counter()
-    write_chunk(Path(store), chunk_id, plan.grid.chunk(chunk_id).region, data, series)
-    return computed - start, time.perf_counter() - computed
+    try:
+        write_chunk(path, chunk_id, plan.grid.chunk(chunk_id).region, data, series, code_index)
+    except OSError as exc:
+        if exc.errno in _STORAGE_ERRNOS:
+            return ChunkOutcome(storage_error=f"{exc.strerror} ({path})")
+        raise
+    return ChunkOutcome(computed - start, time.perf_counter() - computed)

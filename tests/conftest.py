@@ -1,6 +1,11 @@
+import contextlib
+import json
 import os
+import signal
 import subprocess
 import sys
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
@@ -34,3 +39,59 @@ def run_cli(*args, cwd=None, timeout=300):
 @pytest.fixture
 def tiny(tmp_path):
     return lambda *extra: make_config(tmp_path, *TINY, *extra)
+
+
+@dataclass
+class DaskProcesses:
+    """A real ``dask scheduler`` (and ``dask worker`` processes) on 127.0.0.1, each in its own
+    process group so that a test can kill one with everything it spawned."""
+
+    address: str
+    scheduler: subprocess.Popen
+    workers: list = field(default_factory=list)
+    scheduler_file: Path | None = None
+
+    def start_workers(self, n: int = 2) -> "DaskProcesses":
+        self.workers.append(_dask_process("worker", "--scheduler-file", str(self.scheduler_file), "--nworkers", str(n),
+                                          "--nthreads", "1", "--no-dashboard"))
+        return self
+
+
+def _dask_process(*args) -> subprocess.Popen:
+    # the `dask` command-line tool of this environment
+    return subprocess.Popen([sys.executable, "-m", "dask", *args], env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+def wait_until(condition, timeout=120.0):
+    deadline = time.time() + timeout
+    while not condition():
+        assert time.time() < deadline, "timed out"
+        time.sleep(0.05)
+
+
+def end_process_group(proc: subprocess.Popen, sig: int = signal.SIGTERM) -> None:
+    if proc.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, sig)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+@pytest.fixture
+def dask_processes(tmp_path):
+    """A scheduler with no workers yet (``.start_workers(n)`` adds them); all ended afterwards."""
+    info = tmp_path / "scheduler.json"
+    scheduler = _dask_process("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                              "--scheduler-file", str(info))
+    procs = DaskProcesses("", scheduler, scheduler_file=info)
+    try:
+        wait_until(lambda: info.exists() and "address" in info.read_text(), timeout=60)
+        procs.address = json.loads(info.read_text())["address"]
+        yield procs
+    finally:
+        for proc in [*procs.workers, scheduler]:
+            end_process_group(proc)

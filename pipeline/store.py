@@ -294,7 +294,8 @@ def code_index_for_run(path: Path, current: dict, allow_change: bool) -> int:
 
 
 def _open(path: Path):
-    return zarr.open_group(str(path), mode="r+", zarr_format=3)
+    # the consolidated copy of the metadata is the template's: bookkeeping attrs change afterwards
+    return zarr.open_group(str(path), mode="r+", zarr_format=3, use_consolidated=False)
 
 
 def done_mask(path: Path) -> np.ndarray:

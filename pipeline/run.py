@@ -132,7 +132,11 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_i
                         raise RunFailed(str(exc))
                     failed.append((future.key, exc))
                 else:
-                    outcome = future.result()
+                    try:
+                        outcome = future.result(timeout=1)
+                    except TimeoutError:  # its worker died before the result was read: rescheduled
+                        tasks.add(future)
+                        continue
                     if outcome.storage_error:
                         raise RunFailed(f"the store cannot be written: {outcome.storage_error}; chunks finished "
                                         "so far are kept, run the same command again once it can")

@@ -182,7 +182,7 @@ class Config:
     progress: bool = True
 
 
-STAGES = ("all", "run", "plot", "verify", "continuation")
+STAGES = ("all", "run", "plot", "verify", "repair", "continuation")
 SOLVER_METHODS = ("rk4",)
 EXECUTOR_KINDS = ("local", "distributed", "slurm", "pbs")
 #: solver settings that define the store's shape: never a grid axis

@@ -15,6 +15,7 @@ from pipeline.continuation import check_continuation, continuation_due
 from pipeline.executor import open_client
 from pipeline.lock import store_lock
 from pipeline.plan import StudyPlan, grid_points, make_plan, store_bytes
+from pipeline.repair import repair_store, unmark_missing
 from pipeline.store import create_or_open, done_mask
 from pipeline.tasks import run_chunk, task_key
 from pipeline.verify import verify_store
@@ -23,14 +24,14 @@ log = logging.getLogger("pipeline")
 
 
 class StoreProblems(RuntimeError):
-    """stage=verify found problems (exit status 1)."""
+    """stage=verify (or the check ending stage=repair) found damage or an incomplete store (exit status 1)."""
 
 
 def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
     """Every check that can refuse the run, with nothing created yet."""
     validate_settings(cfg)
     path = store_path(cfg)
-    if cfg.stage in ("plot", "verify") and not path.exists():
+    if cfg.stage in ("plot", "verify", "repair") and not path.exists():
         raise ConfigError(f"stage = {cfg.stage!r} needs a store, and {path} does not exist: run stage=run first")
     if not path.exists() and cfg.stage != "continuation":
         # sized from the axis specs, before a huge grid is ever expanded
@@ -57,21 +58,24 @@ def run_study(cfg: Config) -> Path:
     """Run (or resume) the study ``cfg`` describes and draw its figures; return the store path."""
     plan, path = prepare(cfg)
     if cfg.stage == "verify":
-        report = verify_store(path, plan)
-        for line in report.lines():
-            log.info("verify %s: %s", plan.study, line)
-        if report.problems:
-            raise StoreProblems(f"store {path} has {report.problems} problem(s), listed above")
+        check_store(path, plan)
         return path
-    if cfg.stage in ("all", "run"):
+    if cfg.stage in ("all", "run", "repair"):
         existed = path.exists()
         with store_lock(path):
             plan = create_or_open(path, plan)
+            if cfg.stage == "repair":
+                repair_store(path, plan)
+            else:
+                unmark_missing(path, plan)
             pending = [cid for cid, done in enumerate(done_mask(path)) if not done]
             log.info("study %s: %d points in %d chunks of %s, %d pending, store %s", plan.study, plan.grid.size,
                      plan.grid.n_chunks, "x".join(map(str, plan.grid.chunk_shape)), len(pending), path)
             if pending:
                 compute(cfg, plan, path, pending)
+        if cfg.stage == "repair":
+            check_store(path, plan)
+            return path
         if not pending:
             log.info("study %s is complete: nothing to compute", plan.study)
             if (existed and cfg.stage == "all" and (path.parent / "figures").exists()
@@ -88,6 +92,19 @@ def run_study(cfg: Config) -> Path:
         for written in run_continuation(cfg, plan, path):
             log.info("continuation %s", written)
     return path
+
+
+def check_store(path: Path, plan: StudyPlan) -> None:
+    """Log what verify finds; raise StoreProblems on damage or an incomplete store."""
+    report = verify_store(path, plan)
+    for line in report.lines():
+        log.info("verify %s: %s", plan.study, line)
+    if report.problems:
+        raise StoreProblems(f"store {path} is damaged ({report.problems} problem(s), listed above): "
+                            "run stage=repair")
+    if report.incomplete:
+        raise StoreProblems(f"store {path} is incomplete ({report.done} of {report.chunks} chunks done): "
+                            "run again to finish")
 
 
 def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int]) -> None:

@@ -26,7 +26,7 @@ import dask.array as da
 import numpy as np
 import xarray as xr
 import zarr
-from zarr.codecs import BloscCodec
+from zarr.codecs import BloscCodec, Crc32cCodec, ZstdCodec
 
 from gearmodels.classify import MOTION_CODES
 from gearmodels.periodicity import DIVERGED, NOT_PERIODIC
@@ -38,6 +38,10 @@ BOOKKEEPING = "_pipeline"
 NOT_COMPUTED = -2  # fill of the integer variables until their chunk is written
 # lz4 with byte shuffle: about as compact as zstd on these float records, faster both ways
 _FAST_CODEC = BloscCodec(cname="lz4", clevel=5, shuffle="shuffle")
+#: last of every array's codecs: a crc32c of the stored chunk, so a flipped byte is an error on
+#: read rather than a wrong value (a compressed stream often still decodes after damage)
+CHECKSUM = Crc32cCodec()
+_COORD_CODECS = (ZstdCodec(level=0), CHECKSUM)  # zarr's default for coordinates, checksummed
 #: attrs that differ between two otherwise identical stores
 VOLATILE_ATTRS = ("created", "git_commit", "versions", "project_version")
 
@@ -229,7 +233,8 @@ def create_or_open(path: Path, plan: StudyPlan) -> StudyPlan:
     template = build_template(plan)
     staging = path.with_name(path.name + ".creating")
     shutil.rmtree(staging, ignore_errors=True)
-    encoding = {name: {"compressors": (_FAST_CODEC,)} for name in template.data_vars}
+    encoding = {name: {"compressors": (_FAST_CODEC, CHECKSUM)} for name in template.data_vars}
+    encoding.update({name: {"compressors": _COORD_CODECS} for name in template.coords})
     for name in ("period", "status", "motion"):
         if name in encoding:
             encoding[name]["fill_value"] = NOT_COMPUTED
@@ -238,8 +243,9 @@ def create_or_open(path: Path, plan: StudyPlan) -> StudyPlan:
     # the chunking is how the store was cut, not what it holds: bookkeeping, not dataset attrs
     book = group.create_group(BOOKKEEPING, attributes={"chunk_shape": list(plan.grid.chunk_shape)})
     n_chunks = plan.grid.n_chunks
-    book.create_array("done", shape=(n_chunks,), chunks=(1,), dtype=bool, fill_value=False)
-    book.create_array("writes", shape=(n_chunks,), chunks=(1,), dtype=np.int32, fill_value=0)
+    book.create_array("done", shape=(n_chunks,), chunks=(1,), dtype=bool, fill_value=False, compressors=(CHECKSUM,))
+    book.create_array("writes", shape=(n_chunks,), chunks=(1,), dtype=np.int32, fill_value=0,
+                      compressors=(CHECKSUM,))
     with warnings.catch_warnings():
         # consolidated metadata is what lets plain xarray.open_zarr open the store without a warning
         warnings.filterwarnings("ignore", "Consolidated metadata", category=UserWarning)
@@ -260,14 +266,34 @@ def write_counts(path: Path) -> np.ndarray:
     return np.asarray(_open(path)[BOOKKEEPING]["writes"][:])
 
 
-def chunk_files(path: Path, array: zarr.Array, name: str, region: tuple[slice, ...]) -> list[Path]:
-    """The files of every zarr chunk of ``array`` that a grid region (chunk-aligned) covers."""
+def chunk_indices(array: zarr.Array, region: tuple[slice, ...] = ()) -> list[tuple[int, ...]]:
+    """The index of every zarr chunk of ``array`` that a region (chunk-aligned, over the leading
+    dimensions; all of the array by default) covers."""
     chunk_shape = array.metadata.chunk_grid.chunk_shape
     first = tuple(s.start // c for s, c in zip(region, chunk_shape))
     last = tuple(-(-s.stop // c) for s, c in zip(region, chunk_shape))
     ranges = [range(a, b) for a, b in zip(first, last)]
     ranges += [range(-(-n // c)) for n, c in zip(array.shape[len(region):], chunk_shape[len(region):])]
-    return [path / name / array.metadata.encode_chunk_key(index) for index in itertools.product(*ranges)]
+    return list(itertools.product(*ranges))
+
+
+def chunk_selection(array: zarr.Array, index: tuple[int, ...]) -> tuple[slice, ...]:
+    """The part of ``array`` that zarr chunk ``index`` holds."""
+    return tuple(slice(i * c, min((i + 1) * c, n))
+                 for i, c, n in zip(index, array.metadata.chunk_grid.chunk_shape, array.shape))
+
+
+def chunk_files(path: Path, array: zarr.Array, name: str, region: tuple[slice, ...]) -> list[Path]:
+    """The files of every zarr chunk of ``array`` that a grid region (chunk-aligned) covers."""
+    return [path / name / array.metadata.encode_chunk_key(index) for index in chunk_indices(array, region)]
+
+
+def unmark_done(path: Path, chunk_ids: list[int]) -> None:
+    """Clear the done mark of chunks whose data cannot be trusted, so the next run computes them
+    again (their write count stays: it counts every time a chunk was written)."""
+    done = _open(path)[BOOKKEEPING]["done"]
+    for cid in chunk_ids:
+        done[cid] = False
 
 
 def _fsync(files: list[Path]) -> None:

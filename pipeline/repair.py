@@ -26,7 +26,7 @@ def repair_store(path: Path, plan: StudyPlan) -> Report:
     """Verify the store and clear what is damaged; return what verify found."""
     report = verify_store(path, plan)
     for line in report.lines():
-        log.info("repair %s: found %s", plan.study, line)
+        log.info("repair %s: %s", plan.study, line)
     listing = json.loads((path / "zarr.json").read_text())["consolidated_metadata"]["metadata"]
     for name in report.missing_metadata:
         (path / name).mkdir(parents=True, exist_ok=True)

@@ -10,6 +10,8 @@ Layout (readable with plain ``xarray.open_zarr``):
   mesh force first);
 * a ``_pipeline`` group (invisible to xarray) holding the per-chunk ``done`` record and a write
   count. A chunk is marked done only after all its data is written.
+
+Every array's codec chain ends with a crc32c checksum (stores made before it have none).
 """
 
 from __future__ import annotations

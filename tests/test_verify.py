@@ -120,6 +120,15 @@ def test_a_deleted_array_metadata_file_hidden_by_consolidated_metadata_is_restor
     assert json.loads((path / "poincare" / "zarr.json").read_text()) == listed
 
 
+def test_a_damaged_done_mark_is_named_and_its_chunk_recomputed(damaged, reference):
+    path, cfg = damaged
+    mark = path / "_pipeline" / "done" / "c" / "2"
+    mark.write_bytes(bytes([mark.read_bytes()[0] ^ 0x01]) + mark.read_bytes()[1:])
+    [bad] = check(path, cfg).bad_chunks
+    assert (bad.variable, bad.key, bad.chunk) == ("_pipeline/done", "c/2", 2) and "checksum" in bad.reason
+    repaired_identically(path, cfg, reference, recomputed=[2])
+
+
 def test_a_store_with_no_chunk_done_is_reported_incomplete_not_damaged(tiny):
     cfg = tiny()
     path = store_path(cfg)

@@ -85,6 +85,7 @@ class Report:
             "checksums: none (store written before checksums): every chunk decoded, but damage that "
             "still decodes cannot be detected",
             f"done chunks with missing data: {len(self.done_without_data)} {self.done_without_data[:10]}",
+            *(f"  missing file: {name}" for name in self.missing_files[:20]),
             f"damaged chunks (undecodable or checksum mismatch): {len(self.bad_chunks)}",
             *(f"  {bad}" for bad in self.bad_chunks[:20]),
             f"points marked ok but holding non-finite records in done chunks: {self.nan_where_done}"
@@ -94,7 +95,6 @@ class Report:
             f"chunks with data but no done mark (recomputed on the next run): {len(self.data_without_done)}",
             f"diverged points (recorded, not a problem of the store): {self.diverged}",
         ]
-        lines += [f"missing file: {name}" for name in self.missing_files[:20]]
         if self.problems:
             lines.append(f"store DAMAGED: {self.problems} problem(s); stage=repair recomputes "
                          f"{len(self.chunks_to_recompute)} chunk(s) and restores the metadata")

@@ -65,13 +65,14 @@ def preflight(overrides: list[str]) -> None:
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def hydra_main(cfg: DictConfig) -> None:
+    from pipeline.lock import LockLost
     from pipeline.run import RunFailed, StoreProblems, run_study
 
     try:
         path = run_study(apply_schema(cfg))
     except ConfigError as exc:
         _fail(str(exc))
-    except (StoreProblems, RunFailed) as exc:
+    except (StoreProblems, RunFailed, LockLost) as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(1)
     except KeyboardInterrupt:

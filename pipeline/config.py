@@ -187,7 +187,7 @@ class Config:
     resume_with_changed_code: bool = False
 
 
-STAGES = ("all", "run", "plot", "verify", "continuation")
+STAGES = ("all", "run", "plot", "verify", "repair", "continuation")
 SOLVER_METHODS = ("rk4",)
 EXECUTOR_KINDS = ("local", "distributed", "slurm", "pbs")
 #: solver settings that define the store's shape: never a grid axis

@@ -51,3 +51,8 @@ def figures_current(figures: Path, config_hash: str) -> bool:
         return False
     return (drawn.get("config_hash") == config_hash and drawn.get("chunks_done") == drawn.get("chunks")
             and all((figures / name).is_file() for name in drawn.get("outputs", ())))
+
+
+def forget_figures(figures: Path) -> None:
+    """Make the next run redraw the figures in ``figures``."""
+    figures.with_name(MANIFEST).unlink(missing_ok=True)

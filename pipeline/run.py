@@ -12,10 +12,11 @@ from gearmodels.models import available_models, get_model
 from pipeline.config import Config, ConfigError, check_writable, store_path, validate_settings
 from pipeline.continuation import check_continuation, continuation_due
 from pipeline.executor import open_client
-from pipeline.outputs import figures_current
-from pipeline.lock import store_lock
+from pipeline.outputs import figures_current, forget_figures
+from pipeline.lock import StoreLock, store_lock
 from pipeline.plan import StudyPlan, grid_points, make_plan, store_bytes
 from pipeline.fingerprint import code_fingerprint
+from pipeline.repair import repair_store, unmark_missing
 from pipeline.store import code_index_for_run, create_or_open, done_mask
 from pipeline.tasks import CodeMismatch, run_chunk, task_key
 from pipeline.verify import verify_store
@@ -24,7 +25,7 @@ log = logging.getLogger("pipeline")
 
 
 class StoreProblems(RuntimeError):
-    """stage=verify found problems (exit status 1)."""
+    """stage=verify (or the check ending stage=repair) found damage or an incomplete store (exit status 1)."""
 
 
 class RunFailed(RuntimeError):
@@ -35,7 +36,7 @@ def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
     """Every check that can refuse the run, with nothing created yet."""
     validate_settings(cfg)
     path = store_path(cfg)
-    if cfg.stage in ("plot", "verify") and not path.exists():
+    if cfg.stage in ("plot", "verify", "repair") and not path.exists():
         raise ConfigError(f"stage = {cfg.stage!r} needs a store, and {path} does not exist: run stage=run first")
     if not path.exists() and cfg.stage != "continuation":
         # sized from the axis specs, before a huge grid is ever expanded
@@ -62,22 +63,27 @@ def run_study(cfg: Config) -> Path:
     """Run (or resume) the study ``cfg`` describes and draw its figures; return the store path."""
     plan, path = prepare(cfg)
     if cfg.stage == "verify":
-        report = verify_store(path, plan)
-        for line in report.lines():
-            log.info("verify %s: %s", plan.study, line)
-        if report.problems:
-            raise StoreProblems(f"store {path} has {report.problems} problem(s), listed above")
+        check_store(path, plan)
         return path
-    if cfg.stage in ("all", "run"):
+    if cfg.stage in ("all", "run", "repair"):
         existed = path.exists()
-        with store_lock(path):
+        with store_lock(path) as lock:
             plan = create_or_open(path, plan)
+            lock.check()
+            if cfg.stage == "repair":
+                if repair_store(path, plan).chunks_to_recompute:
+                    forget_figures(path.parent / "figures")  # they may show what was damaged
+            else:
+                unmark_missing(path, plan)
             pending = [cid for cid, done in enumerate(done_mask(path)) if not done]
             log.info("study %s: %d points in %d chunks of %s, %d pending, store %s", plan.study, plan.grid.size,
                      plan.grid.n_chunks, "x".join(map(str, plan.grid.chunk_shape)), len(pending), path)
             if pending:
                 code_index = code_index_for_run(path, code_fingerprint(), cfg.resume_with_changed_code)
-                compute(cfg, plan, path, pending, code_index)
+                compute(cfg, plan, path, pending, code_index, lock)
+        if cfg.stage == "repair":
+            check_store(path, plan)
+            return path
         if not pending:
             log.info("study %s is complete: nothing to compute", plan.study)
             if (existed and cfg.stage == "all" and figures_current(path.parent / "figures", plan.config_hash)
@@ -100,7 +106,20 @@ def run_study(cfg: Config) -> Path:
     return path
 
 
-def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_index: int) -> None:
+def check_store(path: Path, plan: StudyPlan) -> None:
+    """Log what verify finds; raise StoreProblems on damage or an incomplete store."""
+    report = verify_store(path, plan)
+    for line in report.lines():
+        log.info("verify %s: %s", plan.study, line)
+    if report.problems:
+        raise StoreProblems(f"store {path} is damaged ({report.problems} problem(s), listed above): "
+                            "run stage=repair")
+    if report.incomplete:
+        raise StoreProblems(f"store {path} is incomplete ({report.done} of {report.chunks} chunks done): "
+                            "run again to finish")
+
+
+def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_index: int, lock: StoreLock) -> None:
     """Integrate the pending chunks on the configured Dask cluster, with a progress bar.
 
     Each future is released as soon as it is read: a finished task's result never has to outlive
@@ -118,7 +137,7 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_i
         tasks = as_completed([client.submit(run_chunk, plan, str(path), cid, code_index, expected_code,
                                             key=task_key(plan, path, cid), retries=2, pure=False)
                               for cid in pending])
-        watch = ClusterWatch(client, cfg.executor)
+        watch = ClusterWatch(client, cfg.executor, lock)
         total = plan.grid.n_chunks
         with tqdm(total=total, initial=total - len(pending), unit="chunk", desc=plan.study,
                   disable=not cfg.progress, smoothing=0.1) as bar:
@@ -143,6 +162,7 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_i
                     outcomes.append(outcome)
                 future.release()
                 bar.update(1)
+                lock.check()
     elapsed = time.perf_counter() - start
     computed = [o for o in outcomes if not o.already_done]
     log.info("computed %d chunks in %.1f s (%d already done); summed over tasks: integration %.1f s, store writes "
@@ -172,17 +192,19 @@ def _completed(tasks, watch: "ClusterWatch"):
 
 
 class ClusterWatch:
-    """Fails the run when the cluster cannot make progress: no worker for ``lost_workers_timeout``
-    seconds, or the scheduler unreachable as long."""
+    """Fails the run while it waits when the store's lock is no longer ours, or when the cluster
+    cannot make progress: no worker for ``lost_workers_timeout`` seconds, or the scheduler
+    unreachable as long."""
 
     POLL = 2.0  # seconds between asking the scheduler for its workers
 
-    def __init__(self, client, executor):
-        self.client, self.timeout = client, executor.lost_workers_timeout
+    def __init__(self, client, executor, lock: StoreLock):
+        self.client, self.timeout, self.lock = client, executor.lost_workers_timeout, lock
         self.where = executor.address or "local cluster"
         self.last_checked = self.healthy_since = time.monotonic()
 
     def check(self) -> None:
+        self.lock.check()
         now = time.monotonic()
         if now - self.last_checked < self.POLL:
             return

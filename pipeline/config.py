@@ -8,16 +8,20 @@ what is allowed (:class:`ConfigError`).
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
 import math
 import os
 import re
 import shutil
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
+from yaml import MarkedYAMLError
 
 from gearmodels.classify import MIN_SAMPLES
 from gearmodels.params import ParameterError
@@ -156,6 +160,8 @@ class ExecutorConfig:
     threads_per_worker: int = 1
     memory_limit: str = "auto"
     dashboard_address: Optional[str] = ":0"
+    # seconds a run waits for the first worker of the scheduler at `address`
+    worker_timeout: float = 60.0
     # batch-queue clusters (kind slurm or pbs, through dask-jobqueue): per job
     jobs: int = 1
     cores: int = 1
@@ -191,7 +197,15 @@ _STUDY_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
 def one_line(exc: BaseException) -> str:
-    """The first line of an OmegaConf/Hydra error, prefixed with the key it concerns."""
+    """The first line of an OmegaConf/Hydra error, prefixed with the key it concerns; a YAML
+    error names the file and line."""
+    cause = exc
+    while cause is not None and not isinstance(cause, MarkedYAMLError):
+        cause = cause.__cause__ or cause.__context__
+    if cause is not None and cause.problem_mark is not None:
+        mark = cause.problem_mark
+        context = f" ({cause.context})" if cause.context else ""
+        return f"{mark.name}, line {mark.line + 1}: {cause.problem}{context}"
     inner = exc
     while inner.__cause__ is not None and not isinstance(inner, OmegaConfBaseException):
         inner = inner.__cause__
@@ -200,8 +214,29 @@ def one_line(exc: BaseException) -> str:
     return f"{key}: {text}" if key and key not in text else text
 
 
+def check_known_keys(node: Any, schema: type, prefix: str = "") -> None:
+    """Refuse a key that is not a field of ``schema``, in it and in every section under it.
+
+    The merge with the structured config would keep a key added with ``+`` (Hydra's composed
+    config already carries the schema's type, so OmegaConf does not refuse it there). Fields
+    typed as mappings stay open: their keys are checked elsewhere (model parameters and initial
+    state by the model, axes against :class:`AxisConfig`, case and point keys against the grid).
+    """
+    if not isinstance(node, dict):
+        return
+    fields = typing.get_type_hints(schema)
+    for key, value in node.items():
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), fields, n=1)
+            hint = f" (did you mean {prefix}{close[0]}?)" if close else ""
+            raise ConfigError(f"{prefix}{key} is not a setting{hint}: allowed {', '.join(fields)}")
+        if dataclasses.is_dataclass(fields[key]):
+            check_known_keys(value, fields[key], f"{prefix}{key}.")
+
+
 def apply_schema(cfg: DictConfig) -> Config:
     """Check types and unknown keys of a composed config against :class:`Config`."""
+    check_known_keys(OmegaConf.to_container(cfg, resolve=False), Config)
     try:
         merged = OmegaConf.merge(OmegaConf.structured(Config), cfg)
         config = OmegaConf.to_object(merged)
@@ -329,8 +364,12 @@ def validate_continuation(cfg: Config) -> None:
 
 def store_path(cfg: Config) -> Path:
     """``<results_root>/<study>/store.zarr``; the study directory must stay inside the root."""
-    root = Path(cfg.results_root).expanduser().resolve()
-    study_dir = (root / cfg.study.name).resolve()
+    try:
+        root = Path(cfg.results_root).expanduser().resolve()
+        study_dir = (root / cfg.study.name).resolve()
+    except RuntimeError as exc:  # pathlib's report of a symlink loop
+        raise ConfigError(f"results_root = {cfg.results_root!r} is not allowed: a symlink loop ({exc}): "
+                          "allowed a path that resolves to a directory") from None
     if root not in study_dir.parents:
         raise ConfigError(f"study.name = {cfg.study.name!r} escapes results_root {str(root)!r}")
     return study_dir / "store.zarr"
@@ -346,9 +385,28 @@ def check_writable(root: Path, needed_bytes: int, what: str = "the store") -> No
                           "writable directory): allowed a writable directory")
     free = shutil.disk_usage(existing).free
     if needed_bytes > free:
-        raise ConfigError(f"{what} would need a store of up to {needed_bytes / 2**30:,.1f} GiB but results_root has "
-                          f"{free / 2**30:,.1f} GiB free: allowed a smaller grid, fewer kept periods or another results_root")
+        raise ConfigError(f"{what} would need a store of up to {format_bytes(needed_bytes)} but results_root has "
+                          f"{format_bytes(free)} free: allowed a smaller grid, fewer kept periods or another results_root")
+
+
+def check_store_writable(store: Path, stage: str) -> None:
+    """Refuse an existing store that this stage would write to (chunks; the lock and the figures
+    beside it) but cannot, before any work."""
+    writes = {"all": (store.parent, store), "run": (store.parent, store), "plot": (store.parent,),
+              "continuation": (store.parent,)}
+    for directory in writes.get(stage, ()):
+        if not os.access(directory, os.W_OK | os.X_OK):
+            raise ConfigError(f"results_root: {str(directory)!r} is read-only, and stage = {stage!r} writes there: "
+                              "allowed a writable results_root, or stage=verify (which only reads)")
+
+
+def format_bytes(n: float) -> str:
+    """A size in GiB, MiB below 1 GiB, KiB below 1 MiB: a small store on a full disk stays readable."""
+    for unit, size in (("GiB", 2**30), ("MiB", 2**20)):
+        if n >= size:
+            return f"{n / size:,.1f} {unit}"
+    return f"{n / 2**10:,.1f} KiB"
 
 
 __all__ = ["Config", "ConfigError", "ParameterError", "apply_schema", "validate_settings", "store_path",
-           "check_writable", "one_line", "SHAPE_SETTINGS"]
+           "check_writable", "check_store_writable", "format_bytes", "one_line", "SHAPE_SETTINGS"]

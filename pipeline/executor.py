@@ -4,13 +4,71 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import os
 
 import dask
 
-from pipeline.config import ConfigError, ExecutorConfig
+from pipeline.config import ConfigError, ExecutorConfig, format_bytes, one_line
 
 log = logging.getLogger("pipeline")
+#: a scheduler that does not answer within this is not there (a closed port is refused at once)
+CONNECT_TIMEOUT = "5s"
+#: RSS of a LocalCluster worker process after its first quickstart task here, before any task memory
+WORKER_BASELINE_BYTES = 300 * 2**20
+
+
+def _quiet_distributed() -> None:
+    # distributed sets INFO on its own loggers at import; its chatter drowns the progress bar,
+    # and its connection retries would print tracebacks around a one-line refusal
+    for name in list(logging.root.manager.loggerDict):
+        if name.startswith("distributed"):
+            logging.getLogger(name).setLevel(logging.CRITICAL if name == "distributed.comm" else logging.WARNING)
+
+
+def connect_scheduler(cfg: ExecutorConfig):
+    """A client of the scheduler at ``executor.address`` that has at least one worker; a one-line
+    refusal when no scheduler answers there or no worker joins within ``executor.worker_timeout``."""
+    from distributed import Client
+
+    _quiet_distributed()
+    try:
+        client = Client(cfg.address, timeout=CONNECT_TIMEOUT)
+    except Exception as exc:  # nothing listening, not an address, or something else answering
+        raise ConfigError(f"executor.address = {cfg.address!r}: no dask scheduler answers there ({one_line(exc)}): "
+                          "allowed the address of a running scheduler, e.g. tcp://HOST:8786") from None
+    try:
+        client.wait_for_workers(1, timeout=cfg.worker_timeout)
+    except TimeoutError:
+        client.close()
+        raise ConfigError(f"executor.address = {cfg.address!r} has no workers (none joined within "
+                          f"{cfg.worker_timeout:g} s): allowed a scheduler with workers (dask worker {cfg.address}), "
+                          "or a longer executor.worker_timeout") from None
+    return client
+
+
+def check_executor(cfg: ExecutorConfig, task_bytes: int) -> None:
+    """Before anything is created: the scheduler at ``executor.address`` answers and has a
+    worker; a LocalCluster's ``memory_limit`` leaves a worker room for its tasks."""
+    if cfg.kind == "distributed":
+        connect_scheduler(cfg).close()
+    if cfg.kind != "local" or cfg.memory_limit == "auto":
+        return
+    from distributed.worker_memory import parse_memory_limit
+
+    try:
+        limit = parse_memory_limit(cfg.memory_limit, cfg.threads_per_worker, logger=log)
+    except (ValueError, TypeError):
+        raise ConfigError(f"executor.memory_limit = {cfg.memory_limit!r} is not allowed: a size like 4GB, a fraction "
+                          "<= 1 of the machine's memory, 0 (no limit) or auto") from None
+    # a worker pauses its tasks above this fraction of its limit
+    pause = dask.config.get("distributed.worker.memory.pause") or 1.0
+    need = (WORKER_BASELINE_BYTES + cfg.threads_per_worker * task_bytes) / pause
+    if limit is not None and limit < need:
+        raise ConfigError(f"executor.memory_limit = {cfg.memory_limit!r} per worker is too low: a worker process "
+                          f"takes about {format_bytes(WORKER_BASELINE_BYTES)} and each of its "
+                          f"{cfg.threads_per_worker} task(s) {format_bytes(task_bytes)}: allowed at least "
+                          f"{math.ceil(need / 2**20)}MiB, or auto")
 
 
 @contextlib.contextmanager
@@ -18,13 +76,9 @@ def open_client(cfg: ExecutorConfig):
     """Yield a ``distributed.Client``; a LocalCluster it started is closed on exit."""
     from distributed import Client, LocalCluster
 
-    # distributed sets INFO on its own loggers at import; its chatter drowns the progress bar
-    for name in list(logging.root.manager.loggerDict):
-        if name.startswith("distributed"):
-            logging.getLogger(name).setLevel(logging.WARNING)
-
+    _quiet_distributed()
     if cfg.kind == "distributed":
-        client = Client(cfg.address, timeout="30s")
+        client = connect_scheduler(cfg)
         cluster = None
     elif cfg.kind in ("slurm", "pbs"):
         cluster = jobqueue_cluster(cfg)

@@ -277,8 +277,10 @@ def _build_axis(name: str, spec, key: str, model: Model, solver: SolverConfig) -
         raise ConfigError(f"{key}.param is required: allowed a parameter of model {model.name!r} "
                           f"({', '.join(p.name for p in model.params)}), solver.<setting> or initial.<state>")
     if spec.linspace is not None:
-        if len(spec.linspace) != 3 or int(spec.linspace[2]) != spec.linspace[2] or spec.linspace[2] < 1:
+        if len(spec.linspace) != 3 or not float(spec.linspace[2]).is_integer() or spec.linspace[2] < 1:
             raise ConfigError(f"{key}.linspace = {list(spec.linspace)} is not allowed: [start, stop, count] with count >= 1")
+        if not all(math.isfinite(v) for v in spec.linspace[:2]):
+            raise ConfigError(f"{key}.linspace = {list(spec.linspace)} is not allowed: a finite start and stop")
         values = np.linspace(spec.linspace[0], spec.linspace[1], int(spec.linspace[2])).tolist()
         if spec.values is not None:
             # a sweep plus the points a document singles out, e.g. the frequencies of its spectra;
@@ -290,7 +292,8 @@ def _build_axis(name: str, spec, key: str, model: Model, solver: SolverConfig) -
         values = list(spec.values)
     if not values:
         raise ConfigError(f"{key}.values is empty: allowed at least one value")
-    if len(set(map(repr, values))) != len(values):
+    # 1 and 1.0 are one grid point
+    if len({float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else repr(v) for v in values}) != len(values):
         raise ConfigError(f"{key}.values has repeated entries: allowed distinct values")
     if spec.param.startswith(SOLVER_PREFIX):
         return Axis(name, tuple(_solver_axis_values(spec.param, values, key, solver)), param=spec.param)

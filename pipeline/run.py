@@ -10,9 +10,9 @@ from pathlib import Path
 import psutil
 
 from gearmodels.models import available_models, get_model
-from pipeline.config import Config, ConfigError, check_writable, store_path, validate_settings
+from pipeline.config import Config, ConfigError, check_store_writable, check_writable, store_path, validate_settings
 from pipeline.continuation import check_continuation, continuation_due
-from pipeline.executor import open_client
+from pipeline.executor import check_executor, open_client
 from pipeline.lock import store_lock
 from pipeline.plan import StudyPlan, grid_points, make_plan, store_bytes
 from pipeline.store import create_or_open, done_mask
@@ -39,6 +39,8 @@ def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
         points = grid_points(cfg)
         check_writable(path.parent, store_bytes(points, n_state, cfg.solver, len(cfg.study.series), n_output),
                        f"study.axes: {points:,} points x solver.kept_periods = {cfg.solver.kept_periods}")
+    elif path.exists():
+        check_store_writable(path, cfg.stage)
     plan = make_plan(cfg)
     check_continuation(cfg, plan)
     if cfg.stage in ("plot", "verify", "continuation"):
@@ -50,6 +52,7 @@ def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
         raise ConfigError(f"chunk_points = {cfg.chunk_points} with {workers} concurrent task(s) needs about "
                           f"{need / 2**30:.1f} GiB of memory but {available / 2**30:.1f} GiB is available: "
                           "allowed a smaller chunk_points or fewer executor.n_workers")
+    check_executor(cfg.executor, plan.estimated_task_bytes())
     return plan, path
 
 

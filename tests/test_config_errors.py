@@ -1,9 +1,22 @@
 """Bad configs are refused before any work: one line naming the key, exit 2, nothing created."""
 
+import contextlib
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
 import pytest
 
-from pipeline.config import ConfigError
+from pipeline.config import ConfigError, check_writable, store_path
 from pipeline.plan import make_plan
+from pipeline.run import prepare
+from pipeline.store import create_or_open
 from tests.conftest import make_config, run_cli
 
 BAD = [
@@ -48,6 +61,17 @@ BAD = [
     (["+study.axes.backlash={param: b, valuez: [0.5, 1.0]}"], "study.axes.backlash.valuez", "not in 'AxisConfig'"),
     (["+study.axes.backlash=3"], "study.axes.backlash", "a mapping with param"),
     (["results_root=/etc/passwd/results"], "results_root", "not a writable directory"),
+    (["+solver.kept_period=100"], "solver.kept_period is not a setting", "allowed method, steps_per_period"),
+    (["+study.foo=1"], "study.foo is not a setting", "allowed name, description, axes"),
+    (["+foo=1"], "foo is not a setting", "allowed model, study, solver"),
+    (["+study.continued.axes=frequency"], "study.continued.axes is not a setting", "did you mean study.continued.axis?"),
+    (["+executor.nworkers=2"], "executor.nworkers is not a setting", "kind, address"),
+    (["study.axes.frequency.linspace=[0.3,inf,10]"], "study.axes.frequency.linspace = [0.3, inf, 10.0]", "a finite start and stop"),
+    (["study.axes.frequency.linspace=[0.3,2.0,inf]"], "study.axes.frequency.linspace = [0.3, 2.0, inf]", "count >= 1"),
+    (["study.axes.damping.values=[0.03,1,1.0]"], "study.axes.damping.values", "distinct"),
+    (["study=broken"], "broken.yaml, line 5", "while parsing a flow node"),
+    (["executor.memory_limit=1MB"], "executor.memory_limit = '1MB'", "allowed at least"),
+    (["executor.memory_limit=lots"], "executor.memory_limit = 'lots'", "a size like 4GB"),
     (["executor.n_workers=100000", "chunk_points=900"], "chunk_points = 900 with 100000 concurrent task(s)",
      "fewer executor.n_workers"),
 ]
@@ -58,6 +82,7 @@ def test_bad_config_is_refused_with_one_line(tmp_path, overrides, key, allowed):
     # an extra config directory holds studies that cannot be written as overrides
     (tmp_path / "conf" / "study").mkdir(parents=True)
     (tmp_path / "conf" / "study" / "empty.yaml").write_text("# @package _global_\nstudy:\n  name: empty\n  axes: {}\n")
+    (tmp_path / "conf" / "study" / "broken.yaml").write_text("# @package _global_\nstudy:\n  name: broken\n  axes: {a: [1,\n")
     result = run_cli(f"results_root={tmp_path / 'results'}", f"hydra.searchpath=[file://{tmp_path / 'conf'}]", *overrides)
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 2, result.stderr
@@ -72,3 +97,85 @@ def test_a_step_beyond_rk4_stability_is_refused_before_any_work(tmp_path):
     with pytest.raises(ConfigError, match=r"solver.steps_per_period = 256 is too small for model multi_clearance"
                                           r" at Omega = 0.05.*allowed steps_per_period >= \d+"):
         make_plan(cfg)
+
+
+def assert_refused(result, *parts):
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2, result.stderr
+    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
+    assert all(part in lines[0] for part in parts), lines[0]
+
+
+def files_under(root):
+    return sorted(p.relative_to(root) for p in root.rglob("*"))
+
+
+@contextlib.contextmanager
+def read_only(*directories):
+    """Directories no one can create files in: root ignores permission bits, not the immutable flag."""
+    as_root = os.geteuid() == 0
+    for d in directories:
+        subprocess.run(["chattr", "+i", str(d)], check=True) if as_root else d.chmod(0o555)
+    try:
+        yield
+    finally:
+        for d in directories:
+            subprocess.run(["chattr", "-i", str(d)], check=True) if as_root else d.chmod(0o755)
+
+
+@pytest.fixture
+def scheduler_without_workers(tmp_path):
+    info = tmp_path / "scheduler.json"
+    proc = subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
+                             "--no-dashboard", "--scheduler-file", str(info)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 60
+        while not info.exists() and time.time() < deadline:
+            time.sleep(0.2)
+        yield json.loads(info.read_text())["address"]
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+
+
+def test_a_scheduler_without_workers_is_refused_before_any_work(tmp_path, scheduler_without_workers):
+    result = run_cli("study=quickstart", f"results_root={tmp_path / 'results'}", "executor=distributed",
+                     f"executor.address={scheduler_without_workers}", "executor.worker_timeout=2", timeout=120)
+    assert_refused(result, f"executor.address = '{scheduler_without_workers}' has no workers", "dask worker")
+    assert not (tmp_path / "results").exists()
+
+
+def test_an_address_without_a_scheduler_is_refused_before_any_work(tmp_path):
+    with socket.socket() as probe:  # a port nothing listens on
+        probe.bind(("127.0.0.1", 0))
+        address = "tcp://127.0.0.1:%d" % probe.getsockname()[1]
+    result = run_cli("study=quickstart", f"results_root={tmp_path / 'results'}", "executor=distributed",
+                     f"executor.address={address}", timeout=120)
+    assert_refused(result, f"executor.address = '{address}'", "no dask scheduler answers")
+    assert not (tmp_path / "results").exists()
+
+
+def test_a_symlink_loop_in_results_root_is_refused(tmp_path):
+    (tmp_path / "loop").symlink_to("loop")
+    result = run_cli("study=quickstart", f"results_root={tmp_path / 'loop' / 'results'}")
+    assert_refused(result, "results_root", "symlink loop")
+    assert files_under(tmp_path) == [Path("loop")]
+
+
+def test_a_read_only_store_is_refused_before_any_work(tmp_path):
+    cfg = make_config(tmp_path, "study=quickstart")
+    path = store_path(cfg)
+    plan, _ = prepare(cfg)
+    create_or_open(path, plan)
+    before = files_under(tmp_path)
+    with read_only(path.parent, path):
+        result = run_cli("study=quickstart", f"results_root={tmp_path}", "stage=run")
+    assert_refused(result, "results_root", "read-only")
+    assert files_under(tmp_path) == before
+
+
+def test_a_small_store_on_a_full_disk_is_sized_in_mib(tmp_path, monkeypatch):
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: SimpleNamespace(free=2**20))
+    with pytest.raises(ConfigError, match=r"up to 3\.0 MiB but results_root has 1\.0 MiB free"):
+        check_writable(tmp_path / "results", 3 * 2**20)

@@ -297,6 +297,8 @@ def validate_settings(cfg: Config) -> None:
     if e.n_workers is not None:
         _check_int(e.n_workers, "executor.n_workers", 1)
     _check_int(e.threads_per_worker, "executor.threads_per_worker", 1)
+    if not (math.isfinite(e.worker_timeout) and e.worker_timeout > 0):
+        raise ConfigError(f"executor.worker_timeout = {e.worker_timeout} is out of range: allowed a finite number > 0")
     if e.kind in ("slurm", "pbs"):
         _check_int(e.jobs, "executor.jobs", 1)
         _check_int(e.cores, "executor.cores", 1)

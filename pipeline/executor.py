@@ -12,18 +12,17 @@ import dask
 from pipeline.config import ConfigError, ExecutorConfig, format_bytes, one_line
 
 log = logging.getLogger("pipeline")
-#: a scheduler that does not answer within this is not there (a closed port is refused at once)
+#: a scheduler that has not answered within this is not there (distributed retries a refused connection until then)
 CONNECT_TIMEOUT = "5s"
 #: RSS of a LocalCluster worker process after its first quickstart task here, before any task memory
 WORKER_BASELINE_BYTES = 300 * 2**20
 
 
 def _quiet_distributed() -> None:
-    # distributed sets INFO on its own loggers at import; its chatter drowns the progress bar,
-    # and its connection retries would print tracebacks around a one-line refusal
+    # distributed sets INFO on its own loggers at import; its chatter drowns the progress bar
     for name in list(logging.root.manager.loggerDict):
         if name.startswith("distributed"):
-            logging.getLogger(name).setLevel(logging.CRITICAL if name == "distributed.comm" else logging.WARNING)
+            logging.getLogger(name).setLevel(logging.WARNING)
 
 
 def connect_scheduler(cfg: ExecutorConfig):

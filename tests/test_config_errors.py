@@ -72,6 +72,7 @@ BAD = [
     (["study=broken"], "broken.yaml, line 5", "while parsing a flow node"),
     (["executor.memory_limit=1MB"], "executor.memory_limit = '1MB'", "allowed at least"),
     (["executor.memory_limit=lots"], "executor.memory_limit = 'lots'", "a size like 4GB"),
+    (["executor.worker_timeout=-1"], "executor.worker_timeout = -1.0", "> 0"),
     (["executor.n_workers=100000", "chunk_points=900"], "chunk_points = 900 with 100000 concurrent task(s)",
      "fewer executor.n_workers"),
 ]

@@ -9,11 +9,11 @@ from pathlib import Path
 import psutil
 
 from gearmodels.models import available_models, get_model
-from pipeline.config import Config, ConfigError, check_writable, store_path, validate_settings
+from pipeline.config import Config, ConfigError, check_store_writable, check_writable, store_path, validate_settings
 from pipeline.continuation import check_continuation, continuation_due
-from pipeline.executor import open_client
-from pipeline.outputs import figures_current, forget_figures
+from pipeline.executor import check_executor, open_client
 from pipeline.lock import StoreLock, store_lock
+from pipeline.outputs import figures_current, forget_figures
 from pipeline.plan import StudyPlan, grid_points, make_plan, store_bytes
 from pipeline.fingerprint import code_fingerprint
 from pipeline.repair import repair_store, unmark_missing
@@ -45,6 +45,8 @@ def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
         points = grid_points(cfg)
         check_writable(path.parent, store_bytes(points, n_state, cfg.solver, len(cfg.study.series), n_output),
                        f"study.axes: {points:,} points x solver.kept_periods = {cfg.solver.kept_periods}")
+    elif path.exists():
+        check_store_writable(path, cfg.stage)
     plan = make_plan(cfg)
     check_continuation(cfg, plan)
     if cfg.stage in ("plot", "verify", "continuation"):
@@ -56,6 +58,7 @@ def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
         raise ConfigError(f"chunk_points = {cfg.chunk_points} with {workers} concurrent task(s) needs about "
                           f"{need / 2**30:.1f} GiB of memory but {available / 2**30:.1f} GiB is available: "
                           "allowed a smaller chunk_points or fewer executor.n_workers")
+    check_executor(cfg.executor, plan.estimated_task_bytes())
     return plan, path
 
 
@@ -193,13 +196,13 @@ def _completed(tasks, watch: "ClusterWatch"):
 
 class ClusterWatch:
     """Fails the run while it waits when the store's lock is no longer ours, or when the cluster
-    cannot make progress: no worker for ``lost_workers_timeout`` seconds, or the scheduler
+    cannot make progress: no worker for ``executor.worker_timeout`` seconds, or the scheduler
     unreachable as long."""
 
     POLL = 2.0  # seconds between asking the scheduler for its workers
 
     def __init__(self, client, executor, lock: StoreLock):
-        self.client, self.timeout, self.lock = client, executor.lost_workers_timeout, lock
+        self.client, self.timeout, self.lock = client, executor.worker_timeout, lock
         self.where = executor.address or "local cluster"
         self.last_checked = self.healthy_since = time.monotonic()
 
@@ -220,5 +223,5 @@ class ClusterWatch:
         if problem is None:
             self.healthy_since = now
         elif now - self.healthy_since > self.timeout:
-            raise RunFailed(f"{problem} for {self.timeout:g} s (executor.lost_workers_timeout): chunks finished so "
+            raise RunFailed(f"{problem} for {self.timeout:g} s (executor.worker_timeout): chunks finished so "
                             "far are kept, run the same command again to resume")

@@ -224,7 +224,7 @@ def test_a_full_disk_stops_the_run_at_once_and_the_rerun_completes(tiny, tmp_pat
 def test_a_lost_cluster_ends_the_run_with_one_line(tmp_path, dask_processes, lost):
     dask_processes.start_workers(2)
     args = [*TINY, *SLOW, f"results_root={tmp_path}", "executor=distributed",
-            f"executor.address={dask_processes.address}", "executor.lost_workers_timeout=5"]
+            f"executor.address={dask_processes.address}", "executor.worker_timeout=5"]
     path = tmp_path / "quickstart" / "store.zarr"
     proc = cli(*args)
     wait_until(lambda: path.exists() and done_mask(path).sum() >= 1)

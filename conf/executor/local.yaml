@@ -5,5 +5,6 @@ n_workers: null
 threads_per_worker: 1
 memory_limit: auto
 dashboard_address: ":0"
-# seconds without any worker (or without the scheduler) after which the run fails, finished chunks kept
-lost_workers_timeout: 60
+# seconds to wait for a worker: the first one (else the run is refused before any work), and again
+# whenever none is left mid-run (else the run fails, its finished chunks kept)
+worker_timeout: 60

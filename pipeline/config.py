@@ -397,7 +397,8 @@ def check_writable(root: Path, needed_bytes: int, what: str = "the store") -> No
 def check_store_writable(store: Path, stage: str) -> None:
     """Refuse an existing store that this stage would write to (chunks; the lock and the figures
     beside it) but cannot, before any work."""
-    writes = {"all": (store.parent, store), "run": (store.parent, store), "plot": (store.parent,),
+    writes = {"all": (store.parent, store), "run": (store.parent, store), "repair": (store.parent, store),
+              "plot": (store.parent,),
               "continuation": (store.parent,)}
     for directory in writes.get(stage, ()):
         if not os.access(directory, os.W_OK | os.X_OK):

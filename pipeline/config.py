@@ -210,10 +210,12 @@ def one_line(exc: BaseException) -> str:
         context = f" ({cause.context})" if cause.context else ""
         return f"{mark.name}, line {mark.line + 1}: {cause.problem}{context}"
     inner = exc
-    while inner.__cause__ is not None and not isinstance(inner, OmegaConfBaseException):
+    # the innermost cause that says something (a bare TimeoutError under an OSError says nothing)
+    while (inner.__cause__ is not None and str(inner.__cause__).strip()
+           and not isinstance(inner, OmegaConfBaseException)):
         inner = inner.__cause__
     key = getattr(inner, "full_key", None)
-    text = str(getattr(inner, "msg", None) or inner).strip().splitlines()[0]
+    text = (str(getattr(inner, "msg", None) or inner).strip() or type(inner).__name__).splitlines()[0]
     return f"{key}: {text}" if key and key not in text else text
 
 

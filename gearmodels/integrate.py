@@ -334,27 +334,50 @@ def step_nodes(steps_per_period: int, switch_phases: np.ndarray):
 #: between (moderately damped modes), so the check uses the smallest radius
 RK4_STABILITY_LIMIT = 2.6
 
+#: steps per period ``2 pi / |lambda|`` of the fastest mode that every lane must take: a stable
+#: step can still be far too long. Per period of an undamped mode RK4 loses ``68 / n^5`` of its
+#: amplitude (an artificial damping ratio) and ``(2 pi / n)^4 / 120`` of its frequency at ``n``
+#: steps: at 6 that is 0.009 and 1 %, where the stability limit (2.4 steps) loses 70 %. Measured on
+#: the rectangular wave, whose jumps excite the mode every cycle, the recorded maxima are within
+#: 0.4 % of the response span at 5-8 steps, 1.2 % at 4 and 5 % at 3 (docs/models.md, "Step-size
+#: limit"); a stricter limit would refuse low frequencies that are accurate (seed003_frequency_damping
+#: at Omega = 0.05 gives its bearing mode 7.5 steps and agrees with 8192 steps to 1e-7)
+STEPS_PER_FASTEST_PERIOD = 6
 
-def check_step_stability(model, lanes: dict, steps_per_period: int) -> None:
-    """Refuse a step count for which RK4 is unstable on the model's fastest mode in some lane.
+#: the largest ``|lambda| h`` a step may have: the stricter of the two limits
+STEP_LIMIT = min(RK4_STABILITY_LIMIT, 2.0 * np.pi / STEPS_PER_FASTEST_PERIOD)
 
-    Only models that declare ``fastest_rate`` (largest ``|lambda|`` of their linearisation per unit
-    of dimensionless time) are checked: a stiff support mode can make an explicit step blow up
-    long before the gear dynamics of interest are resolved badly.
-    """
-    if model.fastest_rate is None:
-        return
-    rate = model.fastest_rate(lanes)
-    omega = lanes[model.frequency]
-    worst = rate * 2.0 * np.pi / (omega * steps_per_period)
-    if np.any(worst > RK4_STABILITY_LIMIT):
-        lane = int(worst.argmax())
-        needed = int(np.ceil(2.0 * np.pi * rate[lane] / (RK4_STABILITY_LIMIT * omega[lane])))
-        raise ParameterError(
-            f"solver.steps_per_period = {steps_per_period} is too small for model {model.name} at "
-            f"{model.frequency} = {omega[lane]:g}: its fastest mode (|lambda| = {rate[lane]:.4g}) needs "
-            f"|lambda| h <= {RK4_STABILITY_LIMIT}: allowed steps_per_period >= {needed} "
+
+def steps_needed(model, lanes: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Per lane, the smallest ``steps_per_period`` within :data:`STEP_LIMIT` on the model's fastest
+    mode, and that mode's ``|lambda|`` (``model.fastest_rate``)."""
+    rate = np.asarray(model.fastest_rate(lanes), dtype=float)
+    # a forcing period lasts 2 pi / Omega in tau; the tiny slack keeps an exact fit allowed
+    needed = np.ceil(2.0 * np.pi * rate / (STEP_LIMIT * lanes[model.frequency]) * (1.0 - 1e-12))
+    return needed.astype(np.int64), rate
+
+
+def step_refusal(model, steps_per_period: int, needed: int, omega: float, rate: float, where: str = "") -> str:
+    """The one-line refusal of a step count below ``needed`` at the frequency ``omega``."""
+    return (f"solver.steps_per_period = {steps_per_period} is too small for model {model.name} at "
+            f"{model.frequency} = {omega:g}{where}: its fastest mode (|lambda| = {rate:.4g}) needs "
+            f"{STEPS_PER_FASTEST_PERIOD} steps per period 2 pi/|lambda| (|lambda| h <= {STEP_LIMIT:.3g}; "
+            f"RK4 is unstable beyond {RK4_STABILITY_LIMIT}): allowed steps_per_period >= {needed} "
             f"(or a higher {model.frequency})")
+
+
+def check_step_size(model, lanes: dict, steps_per_period: int) -> None:
+    """Refuse a step count beyond :data:`STEP_LIMIT` on the model's fastest mode in some lane.
+
+    A stiff mode (a stiff support, a low forcing frequency with a fixed number of steps per
+    forcing period) makes an explicit step blow up, or damp the mode away, long before the
+    forced response looks under-resolved.
+    """
+    needed, rate = steps_needed(model, lanes)
+    if np.any(needed > steps_per_period):
+        lane = int(needed.argmax())
+        raise ParameterError(step_refusal(model, steps_per_period, int(needed[lane]),
+                                          float(lanes[model.frequency][lane]), float(rate[lane])))
 
 
 def series_outputs(model, params: dict, series: np.ndarray, steps_per_period: int) -> np.ndarray:
@@ -406,13 +429,13 @@ class PreparedLanes:
 
 
 def prepare_lanes(model, params: dict, steps_per_period: int) -> PreparedLanes:
-    """Check the step against the model's stiffest mode and tabulate every chunk of lanes.
+    """Check the step against the model's fastest mode and tabulate every chunk of lanes.
 
     ``params`` maps every model parameter to a scalar, a list (harmonics) or an array over lanes
     (checked beforehand, see ``Model.validate``; ``Model.lane_arrays`` broadcasts them).
     """
     lanes = model.lane_arrays(params)
-    check_step_stability(model, lanes, steps_per_period)
+    check_step_size(model, lanes, steps_per_period)
     n_lanes = lanes[model.frequency].shape[0]
     chunks = []
     # chunks of lanes bound the tables' memory and keep their NumPy temporaries in cache

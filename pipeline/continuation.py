@@ -18,7 +18,7 @@ import numpy as np
 import xarray as xr
 
 from gearmodels.continuation import KINDS, ContinuationSettings, coexistence_windows, continue_orbits
-from gearmodels.integrate import check_step_stability
+from gearmodels.integrate import check_step_size
 from gearmodels.orbits import Flow
 from gearmodels.params import Param, ParameterError
 from pipeline.config import Config, ConfigError
@@ -49,8 +49,8 @@ def check_continuation(cfg: Config, plan: StudyPlan) -> None:
             raise ConfigError(str(exc)) from None
     params, _ = start_point(cfg, plan)
     try:
-        check_step_stability(model, model.lane_arrays({**params, c.parameter: np.array(c.bounds, dtype=float)}),
-                             c.steps_per_period)
+        check_step_size(model, model.lane_arrays({**params, c.parameter: np.array(c.bounds, dtype=float)}),
+                        c.steps_per_period)
     except ParameterError as exc:
         raise ConfigError(str(exc).replace("solver.steps_per_period", "study.continuation.steps_per_period")) from None
 

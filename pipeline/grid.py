@@ -123,11 +123,11 @@ class Grid:
             if axis.cases is not None:
                 for name in axis.bundled_params:
                     column = [axis.cases[c].get(name) for c in picked]
-                    model_values[name] = _typed(_per_lane(column, dim, shape))
+                    model_values[name] = _typed_per_lane(column, dim, shape)
             elif axis.param.startswith(SOLVER_PREFIX):
-                solver_values[axis.param[len(SOLVER_PREFIX):]] = _typed(_per_lane(picked, dim, shape))
+                solver_values[axis.param[len(SOLVER_PREFIX):]] = _typed_per_lane(picked, dim, shape)
             elif axis.initial_state is None:
-                model_values[axis.param] = _typed(_per_lane(picked, dim, shape))
+                model_values[axis.param] = _typed_per_lane(picked, dim, shape)
         return model_values, solver_values
 
     def initial_states(self, region: tuple[slice, ...], base: tuple[float, ...],
@@ -174,11 +174,12 @@ def _per_lane(column: list, dim: int, shape: tuple[int, ...]) -> np.ndarray:
     return np.broadcast_to(arr.reshape(expand), shape).ravel()
 
 
-def _typed(values: np.ndarray) -> np.ndarray:
-    """Numbers become a float array; anything else (choices, harmonics) stays object."""
-    if all(isinstance(v, (int, float)) and not isinstance(v, bool) or v is None for v in values):
-        return values.astype(float)
-    return values
+def _typed_per_lane(column: list, dim: int, shape: tuple[int, ...]) -> np.ndarray:
+    """:func:`_per_lane` of ``column``: a float array when it holds numbers (None: NaN), else object
+    (choices, harmonics). The types are read from the column, not from every lane."""
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) or v is None for v in column):
+        return _per_lane(column, dim, shape).astype(float)
+    return _per_lane(column, dim, shape)
 
 
 def auto_chunk_shape(shape: tuple[int, ...], chunk_points: int, unit_dims: set[int],

@@ -16,11 +16,11 @@ import numpy as np
 import yaml
 
 from gearmodels import RK4Settings
-from gearmodels.integrate import check_step_stability
+from gearmodels.integrate import step_refusal, steps_needed
 from gearmodels.models import get_model
 from gearmodels.params import ParameterError
 from pipeline.config import AnalysisConfig, Config, ConfigError, SolverConfig, validate_settings
-from pipeline.grid import Grid, axis_length, build_grid
+from pipeline.grid import Grid, auto_chunk_shape, axis_length, build_grid
 
 #: config sections the hash covers: physics, grid and numerics; not executor, chunking or paths
 HASHED_KEYS = ("model.name", "model.params (all, defaults filled)", "model.initial_state",
@@ -171,20 +171,44 @@ def _initial_state(cfg: Config, model) -> tuple[float, ...]:
     return tuple(values)
 
 
-def _check_combinations(model, params: dict[str, Any], grid: Grid, solver: SolverConfig) -> None:
-    """Cross-parameter checks (e.g. stiffness harmonics, RK4's step stability) before any work.
+#: grid points whose lane arrays are built at once by the checks before any work
+_CHECK_BLOCK = 65536
 
-    Every named case meets the extremes of every swept axis: a bounded number of combinations
-    whatever the grid size, which catches every constraint that is monotone in each swept value.
+
+def _check_combinations(model, params: dict[str, Any], grid: Grid, solver: SolverConfig) -> None:
+    """Cross-parameter checks (e.g. stiffness harmonics) and the step size of every grid point,
+    before any work.
+
+    The grid is walked in blocks of :data:`_CHECK_BLOCK` points, so a huge grid is never expanded
+    at once. ``solver.steps_per_period`` is never a grid axis (it shapes the store), so one step
+    count holds for every point; the refusal names the point that needs the most steps, so the value
+    it suggests is safe for the whole grid.
     """
-    corners = tuple(a if a.cases is not None or len(a) <= 2 else replace(a, values=(min(a.values), max(a.values)))
-                    for a in grid.axes)
-    small = Grid(corners, tuple(len(a) for a in corners))
-    values, _ = small.lane_values(small.chunk(0).region)
-    try:
-        check_step_stability(model, model.lane_arrays({**params, **values}), solver.steps_per_period)
-    except ParameterError as exc:
-        raise ConfigError(str(exc)) from None
+    blocks = replace(grid, chunk_shape=auto_chunk_shape(grid.shape, _CHECK_BLOCK, set()))
+    worst = None
+    for block in blocks.chunks():
+        values, _ = blocks.lane_values(block.region)
+        try:
+            lanes = model.lane_arrays({**params, **values})
+        except ParameterError as exc:
+            raise ConfigError(str(exc)) from None
+        # lanes are one per point, or a single one when only initial states vary
+        n_points = math.prod(block.shape)
+        needed, rate = (np.broadcast_to(a, (n_points,)) for a in steps_needed(model, lanes))
+        lane = int(needed.argmax())
+        if needed[lane] > solver.steps_per_period and (worst is None or needed[lane] > worst[0]):
+            omega = float(np.broadcast_to(lanes[model.frequency], (n_points,))[lane])
+            worst = (int(needed[lane]), omega, float(rate[lane]), _point_label(blocks, block.region, lane))
+    if worst is not None:
+        needed, omega, rate, where = worst
+        raise ConfigError(step_refusal(model, solver.steps_per_period, needed, omega, rate, f" (grid point {where})"))
+
+
+def _point_label(grid: Grid, region: tuple[slice, ...], flat: int) -> str:
+    """``axis=value, ...`` of point ``flat`` (C order) of ``region``."""
+    index = np.unravel_index(flat, tuple(s.stop - s.start for s in region))
+    return ", ".join(f"{a.name}={a.values[s.start + i]:g}" if a.cases is None else f"{a.name}={a.values[s.start + i]}"
+                     for a, s, i in zip(grid.axes, region, index))
 
 
 def grid_point(key: str, point: dict[str, Any], grid: Grid) -> tuple[int, ...]:

@@ -39,5 +39,8 @@ MODEL = Model(
     switching_phases=lambda lanes: np.empty((0, lanes["Omega"].size)),
     tables=lambda lanes, stages, start, end: np.zeros((stages.shape[0], 3, 1, stages.shape[2])),
     constants=lambda lanes: np.stack([lanes["sigma"], lanes["rho"], lanes["beta"]]),
+    # the infinity norm of the Jacobian over the attractor's box |x| <= 25, |y| <= 30, 0 <= z <= 55
+    fastest_rate=lambda lanes: np.maximum(2.0 * lanes["sigma"], np.maximum(
+        np.maximum(lanes["rho"], 55.0 - lanes["rho"]) + 26.0, 55.0 + lanes["beta"])),
     jacobian=jacobian,
 )

@@ -56,9 +56,11 @@ class Model:
     * ``constants(lanes) -> (n_p, L)``: the constant parameters the right-hand side reads.
     * ``cross_check(lanes)``: raises ParameterError for inconsistent combinations.
     * ``derive(lanes)``: fills derived parameters (e.g. the mean load from a force ratio).
-    * ``fastest_rate(lanes)``: optional; the largest ``|lambda|`` of the linearised model per unit
-      of dimensionless time, per lane. Declared by models with stiff modes, so that a step count
-      beyond RK4's stability limit is refused before any work.
+    * ``fastest_rate(lanes)``: required; per lane, an upper bound of the largest ``|lambda|`` (per
+      unit of dimensionless time) of the model's Jacobian over every state (each side of every
+      contact) and the whole mesh cycle (stiffness, damping and any other time-varying
+      coefficient at its worst), so that a step beyond RK4's stability or accuracy limit is
+      refused before any work (``gearmodels.integrate.steps_needed``).
     * ``cycle_curves(lanes, phase)``: optional; the model's time-varying coefficients over one mesh
       cycle for figures, ``{panel title: {line label: values (n_phase, L)}}`` at ``phase`` (cycles).
     * ``outputs``: the quantities ``output_values(lanes, y, phase) -> {name: array of phase.shape}``
@@ -85,18 +87,24 @@ class Model:
     switching_phases: Callable
     tables: Callable
     constants: Callable
+    fastest_rate: Callable | None = None
     frequency: str = "Omega"
     observable: int = 0
     rate: int = 1
     cross_check: Callable = lambda lanes: None
     derive: Callable = lambda lanes: lanes
     cycle_curves: Callable | None = None
-    fastest_rate: Callable | None = None
     outputs: tuple[Output, ...] = ()
     output_values: Callable | None = None
     jacobian: Callable | None = None
     switching: Callable | None = None
     field_jumps: bool = False
+
+    def __post_init__(self):
+        # every step is checked against the model's fastest mode: a model cannot opt out
+        if not callable(self.fastest_rate):
+            raise TypeError(f"model {self.name!r} does not declare fastest_rate(lanes): every model must "
+                            "bound the largest |lambda| of its Jacobian (gearmodels.models.base.Model)")
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -151,9 +159,34 @@ class Model:
         return lanes
 
 
+def oscillator_rate(stiffness, damping):
+    """Largest ``|lambda|`` of ``lambda^2 + d lambda + s = 0`` (the oscillator ``x'' + d x' + s x = 0``)
+    for stiffness ``s >= 0`` and damping ``d >= 0``: ``sqrt(s)`` when underdamped, else the faster
+    real root (``d`` at ``s = 0``).
+
+    For a fixed ``d`` it falls with ``s`` while overdamped and rises while underdamped, so over an
+    interval of stiffness its maximum is at one of the ends.
+    """
+    half = 0.5 * np.asarray(damping, dtype=float)
+    stiffness = np.maximum(np.asarray(stiffness, dtype=float), 0.0)
+    excess = half**2 - stiffness
+    return np.where(excess > 0.0, half + np.sqrt(np.maximum(excess, 0.0)), np.sqrt(stiffness))
+
+
+def distinct_lanes(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct columns of ``table`` ``(n, L)``: the lane of each one's first occurrence, and
+    per lane the number of its distinct column (``np.unique(table, axis=1)``, but much faster)."""
+    code = np.zeros(table.shape[1], dtype=np.int64)
+    for row in table:
+        _, inverse = np.unique(row, return_inverse=True)
+        # renumbered after each row, so the combined code stays below the number of lanes squared
+        _, code = np.unique(code * (inverse.max() + 1) + inverse.ravel(), return_inverse=True)
+    return np.unique(code, return_index=True)[1], code.ravel()
+
+
 def scalar(name, default, long_name, units="1", **bounds) -> Param:
     """Shorthand for a scalar parameter declaration."""
     return Param(name=name, default=default, long_name=long_name, units=units, **bounds)
 
 
-__all__ = ["Model", "Output", "coefficients_at", "scalar", "Param", "Choice", "Harmonics", "State", "ParamSet", "ParameterError"]
+__all__ = ["Model", "Output", "coefficients_at", "distinct_lanes", "oscillator_rate", "scalar", "Param", "Choice", "Harmonics", "State", "ParamSet", "ParameterError"]

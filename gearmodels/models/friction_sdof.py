@@ -30,7 +30,8 @@ from gearmodels.friction import buckingham_mu, friction_arm
 from gearmodels.geometry import SpurGear, SpurPair, equivalent_mass
 from gearmodels.integrate import build_kernel
 from gearmodels.mesh_stiffness import mesh_stiffness, mesh_stiffness_wave
-from gearmodels.models.base import Choice, Model, Output, ParameterError, ParamSet, State, coefficients_at, scalar
+from gearmodels.models.base import (Choice, Model, Output, ParameterError, ParamSet, State, coefficients_at,
+                                    oscillator_rate, scalar)
 
 _XI = 0  # row of the constant-parameter matrix
 _K, _H, _F, _B = 0, 1, 2, 3  # rows of the time-varying table
@@ -166,6 +167,34 @@ def constants(lanes):
     return lanes["xi"][None, :]
 
 
+#: uniform phases (per cycle) at which :func:`fastest_rate` samples k(tau) and h(tau), besides both
+#: sides of every switch; both are smooth in between, so the sampled maximum is within about
+#: (1 / _RATE_PHASES)^2 of the true one, which the margin covers
+_RATE_PHASES, _RATE_MARGIN = 256, 1e-3
+
+
+def fastest_rate(lanes):
+    """Largest ``|lambda|`` over the mesh cycle of ``lambda^2 + (1 + h) (2 xi lambda + k) = 0`` in
+    contact and ``lambda = -(1 + h) 2 xi`` separated, from k and h sampled on the cycle."""
+    rate = np.empty(lanes["Omega"].size)
+    for g, index in _groups(lanes):
+        pair, _, omega_n = operating_point(g)
+        # a cycle starts with a switch (double contact begins) at phase 0
+        switches = np.array([0.0, pair.zone_boundaries[-1], pair.pitch_phase])
+        phase = np.concatenate([np.arange(_RATE_PHASES) / _RATE_PHASES, np.mod(switches - 1e-10, 1.0),
+                                switches + 1e-10])
+        k = mesh_stiffness_wave(pair, g["youngs_modulus"], g["poisson_ratio"])(phase)[:, None]
+        h = np.zeros((phase.size, index.size))
+        on = lanes["friction"][index] == "buckingham"
+        if on.any():
+            pinion_speed = lanes["Omega"][index[on]] * omega_n / g["teeth_pinion"]
+            h[:, on] = friction_term(g, pair, phase[:, None], pinion_speed)
+        scale = 1.0 + h
+        damping = scale * 2.0 * lanes["xi"][index]
+        rate[index] = np.maximum(oscillator_rate(scale * k, damping), damping).max(axis=0)
+    return rate * (1.0 + _RATE_MARGIN)
+
+
 OUTPUTS = (
     Output("mesh_force", "dynamic (normal) mesh force k(tau) f(x, b(tau)) + 2 xi x' over K_av b_0"),
     Output("friction_term", "friction term h(tau)"),
@@ -215,6 +244,7 @@ MODEL = Model(
     switching_phases=switching_phases,
     tables=tables,
     constants=constants,
+    fastest_rate=fastest_rate,
     cross_check=cross_check,
     cycle_curves=cycle_curves,
     outputs=OUTPUTS,

@@ -26,7 +26,7 @@ from gearmodels.backlash import (BACKLASH_ALPHA, backlash_function, clearance_su
 from gearmodels.excitation import LOAD_PARAMS, apply_force_ratio, transmission_error_force
 from gearmodels.geometry import equivalent_mass
 from gearmodels.integrate import build_kernel
-from gearmodels.models.base import Model, Output, ParamSet, State, coefficients_at, scalar
+from gearmodels.models.base import Model, Output, ParamSet, State, coefficients_at, distinct_lanes, scalar
 from gearmodels.stiffness import FOURIER_HARMONICS, check_fourier_harmonics, lanes_fourier_stiffness
 
 # Table 1 of seed 003 (module and masses are lost in print): base radius 40 mm, pressure angle
@@ -130,13 +130,14 @@ def derive(lanes):
     return lanes
 
 
-def linear_matrices(lanes, k=1.0):
+def linear_matrices(lanes, k=1.0, supports=(1.0, 1.0)):
     """Dimensionless mass-normalised damping and stiffness matrices ``(L, 3, 3)`` of the system
     with every clearance closed and mesh stiffness ``k``: ``X'' + C X' + K X = F`` for
-    ``X = (Y, Y_1, Y_2)`` (seed 003 eqs. 15-16 with the couplings on the right states)."""
+    ``X = (Y, Y_1, Y_2)`` (seed 003 eqs. 15-16 with the couplings on the right states).
+    ``supports`` scales the two support stiffnesses (0: that bearing inside its clearance)."""
     mu1, mu2 = lanes["mass_ratio_1"], lanes["mass_ratio_2"]
     xm = 2.0 * lanes["xi_mesh"]
-    w1, w2 = lanes["support_w1_sq"], lanes["support_w2_sq"]
+    w1, w2 = supports[0] * lanes["support_w1_sq"], supports[1] * lanes["support_w2_sq"]
     c1, c2 = lanes["support_c1"], lanes["support_c2"]
     k = np.broadcast_to(k, mu1.shape)
     zero = np.zeros_like(mu1)
@@ -146,15 +147,29 @@ def linear_matrices(lanes, k=1.0):
     return np.moveaxis(C, -1, 0), np.moveaxis(K, -1, 0)
 
 
+_LINEAR_GROUPS = ("mass_ratio_1", "mass_ratio_2", "xi_mesh", "support_w1_sq", "support_w2_sq", "support_c1",
+                  "support_c2")
+
+
 def fastest_rate(lanes):
-    """Largest ``|lambda|`` (per unit tau) of the linear system at its stiffest mesh, per lane."""
-    C, K = linear_matrices(lanes, 1.0 + lanes["kappa"].sum(axis=0))
-    n = C.shape[0]
-    A = np.zeros((n, 6, 6))
-    A[:, :3, 3:] = np.eye(3)
-    A[:, 3:, :3] = -K
-    A[:, 3:, 3:] = -C
-    return np.abs(np.linalg.eigvals(A)).max(axis=1)
+    """Largest ``|lambda|`` (per unit tau) of the linearised system per lane, over every contact
+    state (mesh and each bearing in contact or inside its clearance; damping acts in all of them)
+    and both ends of the stiffness range ``1 -+ sum(kappa)``."""
+    # the eigenvalues depend on a few groups only, shared by most lanes (e.g. all frequencies)
+    table = np.stack([lanes[g] for g in _LINEAR_GROUPS] + [lanes["kappa"].sum(axis=0)])
+    first, where = distinct_lanes(table)
+    distinct = table[:, first]
+    groups = dict(zip(_LINEAR_GROUPS, distinct))
+    rate = np.zeros(first.size)
+    for k in (0.0, 1.0 - distinct[-1], 1.0 + distinct[-1]):
+        for supports in ((1.0, 1.0), (1.0, 0.0), (0.0, 1.0), (0.0, 0.0)):
+            C, K = linear_matrices(groups, k, supports)
+            A = np.zeros((C.shape[0], 6, 6))
+            A[:, :3, 3:] = np.eye(3)
+            A[:, 3:, :3] = -K
+            A[:, 3:, 3:] = -C
+            rate = np.maximum(rate, np.abs(np.linalg.eigvals(A)).max(axis=1))
+    return rate[where]
 
 
 def switching_phases(lanes):

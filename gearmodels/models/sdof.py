@@ -19,9 +19,10 @@ from gearmodels.backlash import (BACKLASH_ALPHA, backlash_function, clearance_su
                                 time_varying_backlash)
 from gearmodels.excitation import LOAD_PARAMS, apply_force_ratio, transmission_error_force
 from gearmodels.integrate import build_kernel
-from gearmodels.models.base import Choice, Model, Output, ParamSet, State, coefficients_at, scalar
+from gearmodels.models.base import (Choice, Model, Output, ParamSet, State, coefficients_at, oscillator_rate,
+                                    scalar)
 from gearmodels.stiffness import (FOURIER_HARMONICS, check_fourier_harmonics, lanes_fourier_stiffness,
-                                  rectangular_stiffness, rectangular_switch_phase)
+                                  rectangular_levels, rectangular_stiffness, rectangular_switch_phase)
 
 _XI = 0  # row of the constant-parameter matrix
 _K, _F, _B = 0, 1, 2  # rows of the time-varying table: stiffness, total excitation force, half backlash
@@ -97,6 +98,28 @@ def constants(lanes):
     return lanes["xi"][None, :]
 
 
+def stiffness_range(lanes):
+    """Per lane, bounds ``(k_min, k_max)`` of the stiffness wave over the mesh cycle: the two
+    levels of the rectangular wave, ``1 -+ sum(kappa)`` for the Fourier one."""
+    spread = lanes["kappa"].sum(axis=0)
+    single, double = rectangular_levels(lanes["contact_ratio"], lanes["stiffness_ratio"])
+    rectangular = lanes["stiffness"] == "rectangular"
+    return (np.where(rectangular, np.minimum(single, double), 1.0 - spread),
+            np.where(rectangular, np.maximum(single, double), 1.0 + spread))
+
+
+def contact_rate(lanes):
+    """Largest ``|lambda|`` in contact (``lambda^2 + 2 xi lambda + k = 0``) over the stiffness range."""
+    k_min, k_max = stiffness_range(lanes)
+    damping = 2.0 * lanes["xi"]
+    return np.maximum(oscillator_rate(k_min, damping), oscillator_rate(k_max, damping))
+
+
+def fastest_rate(lanes):
+    # separated, only the damper acts: lambda = -2 xi
+    return np.maximum(contact_rate(lanes), 2.0 * lanes["xi"])
+
+
 OUTPUTS = (
     Output("mesh_force", "dynamic mesh force k(tau) f(x, b(tau)) + 2 xi x' over k_m b_c"),
     Output("dynamic_load_factor", "dynamic load factor: mesh force / f_m (NaN where f_m = 0)"),
@@ -124,6 +147,7 @@ MODEL = Model(
     switching_phases=switching_phases,
     tables=tables,
     constants=constants,
+    fastest_rate=fastest_rate,
     cross_check=cross_check,
     derive=apply_force_ratio,
     outputs=OUTPUTS,

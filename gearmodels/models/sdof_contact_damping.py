@@ -46,6 +46,11 @@ def switching(y, p, c):
     return clearance_surfaces(y[0], c[_B])
 
 
+def fastest_rate(lanes):
+    # separated, neither spring nor damper acts (lambda = 0): contact alone sets the rate
+    return sdof.contact_rate(lanes)
+
+
 # as sdof's, but the damping force is part of the mesh force only in contact
 OUTPUTS = (
     Output("mesh_force", "dynamic mesh force k(tau) f(x, b(tau)) + 2 xi x' in contact, 0 separated, over k_m b_c"),
@@ -73,6 +78,7 @@ MODEL = Model(
     switching_phases=sdof.switching_phases,
     tables=sdof.tables,
     constants=sdof.constants,
+    fastest_rate=fastest_rate,
     cross_check=sdof.cross_check,
     derive=sdof.MODEL.derive,
     outputs=OUTPUTS,

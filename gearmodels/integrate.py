@@ -344,40 +344,44 @@ RK4_STABILITY_LIMIT = 2.6
 #: at Omega = 0.05 gives its bearing mode 7.5 steps and agrees with 8192 steps to 1e-7)
 STEPS_PER_FASTEST_PERIOD = 6
 
-#: the largest ``|lambda| h`` a step may have: the stricter of the two limits
-STEP_LIMIT = min(RK4_STABILITY_LIMIT, 2.0 * np.pi / STEPS_PER_FASTEST_PERIOD)
+#: the largest ``|lambda| h`` a study's step may have: the stricter of the two limits
+ACCURACY_LIMIT = min(RK4_STABILITY_LIMIT, 2.0 * np.pi / STEPS_PER_FASTEST_PERIOD)
 
 
-def steps_needed(model, lanes: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Per lane, the smallest ``steps_per_period`` within :data:`STEP_LIMIT` on the model's fastest
+def steps_needed(model, lanes: dict, limit: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per lane, the smallest ``steps_per_period`` with ``|lambda| h <= limit`` on the model's fastest
     mode, and that mode's ``|lambda|`` (``model.fastest_rate``)."""
     rate = np.asarray(model.fastest_rate(lanes), dtype=float)
-    # a forcing period lasts 2 pi / Omega in tau; the tiny slack keeps an exact fit allowed
-    needed = np.ceil(2.0 * np.pi * rate / (STEP_LIMIT * lanes[model.frequency]) * (1.0 - 1e-12))
+    # a forcing period lasts 2 pi / Omega in tau; the slack keeps an exact fit allowed despite rounding
+    needed = np.ceil(2.0 * np.pi * rate / (limit * lanes[model.frequency]) * (1.0 - 1e-12))
     return needed.astype(np.int64), rate
 
 
-def step_refusal(model, steps_per_period: int, needed: int, omega: float, rate: float, where: str = "") -> str:
+def step_refusal(model, steps_per_period: int, needed: int, omega: float, rate: float, limit: float,
+                 where: str = "") -> str:
     """The one-line refusal of a step count below ``needed`` at the frequency ``omega``."""
+    reason = ("RK4's stability limit" if limit >= RK4_STABILITY_LIMIT else
+              f"{STEPS_PER_FASTEST_PERIOD} steps per period 2 pi/|lambda| for accuracy; "
+              f"RK4 is unstable beyond {RK4_STABILITY_LIMIT}")
     return (f"solver.steps_per_period = {steps_per_period} is too small for model {model.name} at "
             f"{model.frequency} = {omega:g}{where}: its fastest mode (|lambda| = {rate:.4g}) needs "
-            f"{STEPS_PER_FASTEST_PERIOD} steps per period 2 pi/|lambda| (|lambda| h <= {STEP_LIMIT:.3g}; "
-            f"RK4 is unstable beyond {RK4_STABILITY_LIMIT}): allowed steps_per_period >= {needed} "
+            f"|lambda| h <= {limit:.3g} ({reason}): allowed steps_per_period >= {needed} "
             f"(or a higher {model.frequency})")
 
 
-def check_step_size(model, lanes: dict, steps_per_period: int) -> None:
-    """Refuse a step count beyond :data:`STEP_LIMIT` on the model's fastest mode in some lane.
+def check_step_size(model, lanes: dict, steps_per_period: int, limit: float = RK4_STABILITY_LIMIT) -> None:
+    """Refuse a step count beyond ``limit`` on the model's fastest mode in some lane.
 
     A stiff mode (a stiff support, a low forcing frequency with a fixed number of steps per
     forcing period) makes an explicit step blow up, or damp the mode away, long before the
-    forced response looks under-resolved.
+    forced response looks under-resolved. Direct use of the integrator is held to the stability
+    limit only; studies (``pipeline.plan``) to :data:`ACCURACY_LIMIT`.
     """
-    needed, rate = steps_needed(model, lanes)
+    needed, rate = steps_needed(model, lanes, limit)
     if np.any(needed > steps_per_period):
         lane = int(needed.argmax())
         raise ParameterError(step_refusal(model, steps_per_period, int(needed[lane]),
-                                          float(lanes[model.frequency][lane]), float(rate[lane])))
+                                          float(lanes[model.frequency][lane]), float(rate[lane]), limit))
 
 
 def series_outputs(model, params: dict, series: np.ndarray, steps_per_period: int) -> np.ndarray:

@@ -18,7 +18,7 @@ import numpy as np
 import xarray as xr
 
 from gearmodels.continuation import KINDS, ContinuationSettings, coexistence_windows, continue_orbits
-from gearmodels.integrate import check_step_size
+from gearmodels.integrate import ACCURACY_LIMIT, check_step_size
 from gearmodels.orbits import Flow
 from gearmodels.params import Param, ParameterError
 from pipeline.config import Config, ConfigError
@@ -50,7 +50,7 @@ def check_continuation(cfg: Config, plan: StudyPlan) -> None:
     params, _ = start_point(cfg, plan)
     try:
         check_step_size(model, model.lane_arrays({**params, c.parameter: np.array(c.bounds, dtype=float)}),
-                        c.steps_per_period)
+                        c.steps_per_period, ACCURACY_LIMIT)
     except ParameterError as exc:
         raise ConfigError(str(exc).replace("solver.steps_per_period", "study.continuation.steps_per_period")) from None
 

@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 
 from gearmodels import RK4Settings
-from gearmodels.integrate import step_refusal, steps_needed
+from gearmodels.integrate import ACCURACY_LIMIT, step_refusal, steps_needed
 from gearmodels.models import get_model
 from gearmodels.params import ParameterError
 from pipeline.config import AnalysisConfig, Config, ConfigError, SolverConfig, validate_settings
@@ -176,8 +176,8 @@ _CHECK_BLOCK = 65536
 
 
 def _check_combinations(model, params: dict[str, Any], grid: Grid, solver: SolverConfig) -> None:
-    """Cross-parameter checks (e.g. stiffness harmonics) and the step size of every grid point,
-    before any work.
+    """Cross-parameter checks (e.g. stiffness harmonics) and the step size of every grid point
+    (against :data:`gearmodels.integrate.ACCURACY_LIMIT`), before any work.
 
     The grid is walked in blocks of :data:`_CHECK_BLOCK` points, so a huge grid is never expanded
     at once. ``solver.steps_per_period`` is never a grid axis (it shapes the store), so one step
@@ -194,14 +194,15 @@ def _check_combinations(model, params: dict[str, Any], grid: Grid, solver: Solve
             raise ConfigError(str(exc)) from None
         # lanes are one per point, or a single one when only initial states vary
         n_points = math.prod(block.shape)
-        needed, rate = (np.broadcast_to(a, (n_points,)) for a in steps_needed(model, lanes))
+        needed, rate = (np.broadcast_to(a, (n_points,)) for a in steps_needed(model, lanes, ACCURACY_LIMIT))
         lane = int(needed.argmax())
         if needed[lane] > solver.steps_per_period and (worst is None or needed[lane] > worst[0]):
             omega = float(np.broadcast_to(lanes[model.frequency], (n_points,))[lane])
             worst = (int(needed[lane]), omega, float(rate[lane]), _point_label(blocks, block.region, lane))
     if worst is not None:
         needed, omega, rate, where = worst
-        raise ConfigError(step_refusal(model, solver.steps_per_period, needed, omega, rate, f" (grid point {where})"))
+        raise ConfigError(step_refusal(model, solver.steps_per_period, needed, omega, rate, ACCURACY_LIMIT,
+                                       f" (grid point {where})"))
 
 
 def _point_label(grid: Grid, region: tuple[slice, ...], flat: int) -> str:

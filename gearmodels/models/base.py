@@ -189,4 +189,5 @@ def scalar(name, default, long_name, units="1", **bounds) -> Param:
     return Param(name=name, default=default, long_name=long_name, units=units, **bounds)
 
 
-__all__ = ["Model", "Output", "coefficients_at", "distinct_lanes", "oscillator_rate", "scalar", "Param", "Choice", "Harmonics", "State", "ParamSet", "ParameterError"]
+__all__ = ["Model", "Output", "coefficients_at", "distinct_lanes", "oscillator_rate", "scalar", "Param", "Choice",
+           "Harmonics", "State", "ParamSet", "ParameterError"]

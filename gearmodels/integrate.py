@@ -335,13 +335,14 @@ def step_nodes(steps_per_period: int, switch_phases: np.ndarray):
 RK4_STABILITY_LIMIT = 2.6
 
 #: steps per period ``2 pi / |lambda|`` of the fastest mode that every lane must take: a stable
-#: step can still be far too long. Per period of an undamped mode RK4 loses ``68 / n^5`` of its
-#: amplitude (an artificial damping ratio) and ``(2 pi / n)^4 / 120`` of its frequency at ``n``
-#: steps: at 6 that is 0.009 and 1 %, where the stability limit (2.4 steps) loses 70 %. Measured on
-#: the rectangular wave, whose jumps excite the mode every cycle, the recorded maxima are within
-#: 0.4 % of the response span at 5-8 steps, 1.2 % at 4 and 5 % at 3 (docs/models.md, "Step-size
-#: limit"); a stricter limit would refuse low frequencies that are accurate (seed003_frequency_damping
-#: at Omega = 0.05 gives its bearing mode 7.5 steps and agrees with 8192 steps to 1e-7)
+#: step can still be far too long. At ``n`` steps per period RK4 gives an undamped mode an
+#: artificial damping ratio ``68 / n^5`` and lowers its frequency by ``(2 pi / n)^4 / 120``: at 6
+#: that is 0.009 (5 % of the amplitude per period) and 1 %, where the stability limit (2.4 steps)
+#: loses 70 % per period. Measured on the rectangular wave, whose jumps excite the mode every
+#: cycle, the recorded maxima are within 0.4 % of the response span at 5-8 steps, 1.2 % at 4 and
+#: 5 % at 3 (docs/models.md, "Step check"); a stricter limit would refuse low frequencies that are
+#: accurate (seed003_frequency_damping at Omega = 0.05 gives its bearing mode 7.5 steps and agrees
+#: with 8192 steps to 1e-7)
 STEPS_PER_FASTEST_PERIOD = 6
 
 #: the largest ``|lambda| h`` a study's step may have: the stricter of the two limits

@@ -4,6 +4,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -68,6 +69,23 @@ def wait_until(condition, timeout=120.0):
     while not condition():
         assert time.time() < deadline, "timed out"
         time.sleep(0.05)
+
+
+def run_in_thread(function, *args) -> threading.Thread:
+    """``function(*args)`` in a daemon thread; ``thread.outcome`` gets "finished" or the exception."""
+    outcome = []
+
+    def target():
+        try:
+            function(*args)
+            outcome.append("finished")
+        except BaseException as exc:  # reported by the caller's assertion
+            outcome.append(exc)
+
+    thread = threading.Thread(target=target, daemon=True)
+    thread.outcome = outcome
+    thread.start()
+    return thread
 
 
 def end_process_group(proc: subprocess.Popen, sig: int = signal.SIGTERM) -> None:

@@ -1,13 +1,10 @@
 """Bad configs are refused before any work: one line naming the key, exit 2, nothing created."""
 
 import contextlib
-import json
 import os
 import shutil
 import socket
 import subprocess
-import sys
-import time
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -124,26 +121,11 @@ def read_only(*directories):
             subprocess.run(["chattr", "-i", str(d)], check=True) if as_root else d.chmod(0o755)
 
 
-@pytest.fixture
-def scheduler_without_workers(tmp_path):
-    info = tmp_path / "scheduler.json"
-    proc = subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
-                             "--no-dashboard", "--scheduler-file", str(info)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.time() + 60
-        while not info.exists() and time.time() < deadline:
-            time.sleep(0.2)
-        yield json.loads(info.read_text())["address"]
-    finally:
-        proc.terminate()
-        proc.wait(timeout=30)
-
-
-def test_a_scheduler_without_workers_is_refused_before_any_work(tmp_path, scheduler_without_workers):
+def test_a_scheduler_without_workers_is_refused_before_any_work(tmp_path, dask_processes):
+    address = dask_processes.address
     result = run_cli("study=quickstart", f"results_root={tmp_path / 'results'}", "executor=distributed",
-                     f"executor.address={scheduler_without_workers}", "executor.worker_timeout=2", timeout=120)
-    assert_refused(result, f"executor.address = '{scheduler_without_workers}' has no workers", "dask worker")
+                     f"executor.address={address}", "executor.worker_timeout=2", timeout=120)
+    assert_refused(result, f"executor.address = '{address}' has no workers", "dask worker")
     assert not (tmp_path / "results").exists()
 
 

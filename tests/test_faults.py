@@ -1,20 +1,19 @@
-"""Faults injected into real sweeps: a worker and the client killed with SIGKILL mid-run."""
+"""Faults injected into real sweeps: workers and the client killed with SIGKILL mid-run."""
 
 import os
 import signal
 import subprocess
 import sys
-import threading
-import time
 
 import numpy as np
+import pytest
 import xarray as xr
 
 from pipeline.config import ExecutorConfig, store_path
 from pipeline.executor import open_client
 from pipeline.run import run_study
 from pipeline.store import done_mask, write_counts
-from tests.conftest import ROOT, TINY, run_cli
+from tests.conftest import ROOT, TINY, run_cli, run_in_thread, wait_until
 from tests.test_pipeline import comparable
 
 # 2 x 3 x 40 points in 12 chunks of about a third of a second each on this machine
@@ -22,37 +21,25 @@ SLOW = ["study.axes.frequency.linspace=[0.6,1.8,40]", "chunk_points=20", "solver
         "study.series=[]"]
 
 
-def wait_until(condition, timeout=120.0):
-    deadline = time.time() + timeout
-    while not condition():
-        assert time.time() < deadline, "timed out"
-        time.sleep(0.05)
-
-
-def test_sweep_survives_a_killed_worker(tiny, tmp_path):
+@pytest.mark.parametrize("victims", [1, 2])
+def test_sweep_survives_killed_workers_and_never_recomputes_a_finished_chunk(tiny, tmp_path, victims):
     reference = run_study(tiny(*SLOW))
     with open_client(ExecutorConfig(n_workers=2, dashboard_address=None)) as client:
         cfg = tiny(*SLOW, f"results_root={tmp_path / 'killed'}", "executor=distributed",
                    f"executor.address={client.scheduler.address}")
         path = store_path(cfg)
-        outcome = []
-
-        def sweep():
-            try:
-                run_study(cfg)
-                outcome.append("finished")
-            except Exception as exc:  # reported by the assertion below
-                outcome.append(exc)
-
-        runner = threading.Thread(target=sweep, daemon=True)
-        runner.start()
-        wait_until(lambda: path.exists() and done_mask(path).any())
-        victim = next(iter(client.run(os.getpid).values()))
-        assert not done_mask(path).all(), "the sweep finished before a worker could be killed"
-        os.kill(victim, signal.SIGKILL)
+        runner = run_in_thread(run_study, cfg)
+        wait_until(lambda: path.exists() and done_mask(path).sum() >= 4)
+        finished = np.flatnonzero(done_mask(path))
+        assert finished.size < done_mask(path).size, "the sweep finished before a worker could be killed"
+        # results a client still held lived on the workers: killing them once made the scheduler
+        # recompute every chunk they had finished
+        for pid in list(client.run(os.getpid).values())[:victims]:
+            os.kill(pid, signal.SIGKILL)
         runner.join(timeout=300)
-        assert outcome == ["finished"]
+        assert runner.outcome == ["finished"], runner.outcome
     assert done_mask(path).all()
+    assert (write_counts(path)[finished] == 1).all(), write_counts(path)
     xr.testing.assert_identical(comparable(path), comparable(reference))
 
 

@@ -1,4 +1,4 @@
-"""Nothing lost, nothing mixed: shared schedulers, code changes, worker deaths, interrupted figures,
+"""Nothing lost, nothing mixed: shared schedulers, code changes, interrupted figures,
 a full disk, a lost cluster and Ctrl-C, each on real processes."""
 
 import os
@@ -12,8 +12,7 @@ import pytest
 import xarray as xr
 
 from pipeline import run as run_module
-from pipeline.config import ExecutorConfig, store_path
-from pipeline.executor import open_client
+from pipeline.config import store_path
 from pipeline.plan import make_plan
 from pipeline.run import RunFailed, run_study
 from pipeline.store import code_records, create_or_open, done_mask, write_counts
@@ -94,42 +93,6 @@ def test_resuming_with_changed_physics_code_is_refused_unless_asked(tmp_path):
     assert len(fingerprints) == 2 and fingerprints[0]["fingerprint"] != fingerprints[1]["fingerprint"]
     assert per_chunk.tolist() == [0, 0, 1, 1, 1, 1]  # which code computed which chunk, on record
     assert set(fingerprints[1]["files"]) == set(fingerprints[0]["files"])
-
-
-def test_a_dead_worker_does_not_make_finished_chunks_be_recomputed(tiny, tmp_path):
-    reference = run_study(tiny(*SLOW))
-    with open_client(ExecutorConfig(n_workers=2, dashboard_address=None)) as client:
-        cfg = tiny(*SLOW, f"results_root={tmp_path / 'killed'}", "executor=distributed",
-                   f"executor.address={client.scheduler.address}")
-        path = store_path(cfg)
-        runner = run_in_thread(run_study, cfg)
-        wait_until(lambda: path.exists() and done_mask(path).sum() >= 4)
-        finished = np.flatnonzero(done_mask(path))
-        assert finished.size < done_mask(path).size, "the sweep finished before a worker could be killed"
-        for pid in client.run(os.getpid).values():  # both: every finished result was on one of them
-            os.kill(pid, signal.SIGKILL)
-        runner.join(timeout=300)
-        assert runner.outcome == ["finished"], runner.outcome
-    assert (write_counts(path)[finished] == 1).all(), write_counts(path)
-    xr.testing.assert_identical(comparable(path), comparable(reference))
-
-
-def run_in_thread(function, *args):
-    import threading
-
-    outcome = []
-
-    def target():
-        try:
-            function(*args)
-            outcome.append("finished")
-        except BaseException as exc:  # reported by the caller's assertion
-            outcome.append(exc)
-
-    thread = threading.Thread(target=target, daemon=True)
-    thread.outcome = outcome
-    thread.start()
-    return thread
 
 
 def test_an_interrupted_figure_stage_is_redrawn_by_the_next_run(tiny, monkeypatch):

@@ -22,6 +22,7 @@ from gearmodels.integrate import ACCURACY_LIMIT, check_step_size
 from gearmodels.orbits import Flow
 from gearmodels.params import Param, ParameterError
 from pipeline.config import Config, ConfigError
+from pipeline.outputs import replacing
 from pipeline.plan import StudyPlan, grid_point
 
 log = logging.getLogger("pipeline")
@@ -108,7 +109,6 @@ def run_continuation(cfg: Config, plan: StudyPlan, store: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     ds = branches_dataset(result, model, c, seconds)
     ds.attrs["config_hash"] = continuation_hash(cfg, plan)
-    ds.to_netcdf(out / "branches.nc")
     log.info("continuation %s: %d branches, %d points, %d bifurcations in %.1f s", plan.study, len(result.branches),
              ds.sizes["point"], len(result.bifurcations), seconds)
     from pipeline.plots import write_table  # matplotlib only for runs that draw
@@ -124,6 +124,9 @@ def run_continuation(cfg: Config, plan: StudyPlan, store: Path) -> list[Path]:
                  " ".join(f"{m.real:+.6f}{m.imag:+.6f}i" for m in b.point.multipliers)] for b in result.bifurcations]
     written += write_table(out, "bifurcations", ["kind", "orbit", symbol, "Floquet multipliers"], bif_rows)
     figure = continuation_figure(store if store.exists() else None, plan, ds, dict(c.at), out)
+    # last: its presence (with this config's hash) is what says the continuation's outputs are complete
+    with replacing(out / "branches.nc") as temporary:
+        ds.to_netcdf(temporary)
     return [out / "branches.nc", *written, *([figure] if figure else [])]
 
 
@@ -214,6 +217,7 @@ def continuation_figure(store: Path | None, plan: StudyPlan, branches: xr.Datase
     ax.set_title(f"{plan.study}: continued periodic orbits over the brute-force diagram")
     ax.legend(loc="best", fontsize=8)
     path = out / "continuation.png"
-    fig.savefig(path, dpi=150, bbox_inches="tight")
+    with replacing(path) as temporary:
+        fig.savefig(temporary, dpi=150, bbox_inches="tight", format="png")
     plt.close(fig)
     return path

@@ -18,11 +18,11 @@ CONNECT_TIMEOUT = "5s"
 WORKER_BASELINE_BYTES = 300 * 2**20
 
 
-def _quiet_distributed() -> None:
+def _quiet_distributed(level: int = logging.WARNING) -> None:
     # distributed sets INFO on its own loggers at import; its chatter drowns the progress bar
     for name in list(logging.root.manager.loggerDict):
         if name.startswith("distributed"):
-            logging.getLogger(name).setLevel(logging.WARNING)
+            logging.getLogger(name).setLevel(level)
 
 
 def connect_scheduler(cfg: ExecutorConfig):
@@ -101,6 +101,10 @@ def open_client(cfg: ExecutorConfig):
                  f", dashboard {link}" if link else "")
         yield client
     finally:
+        if client.status != "running":
+            # the scheduler is gone and the run says so in one line: closing the client cancels
+            # its reconnection attempts, which distributed logs as tracebacks
+            _quiet_distributed(logging.CRITICAL)
         client.close()
         if cluster is not None:
             cluster.close()

@@ -167,11 +167,11 @@ def _bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, 
     return drawn
 
 
-def _save(fig, path: Path, dpi: int, tight: bool, **options) -> Path:
+def _save(fig, path: Path, dpi: int, tight: bool) -> Path:
     if tight:  # constrained-layout figures (with a shared colour bar) arrange themselves
         fig.tight_layout()
     with replacing(path) as temporary:
-        fig.savefig(temporary, dpi=dpi, format=path.suffix[1:], **options)
+        fig.savefig(temporary, dpi=dpi, format=path.suffix[1:])
     plt.close(fig)
     return path
 

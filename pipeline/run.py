@@ -135,35 +135,44 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_i
     start = time.perf_counter()
     failed, outcomes = [], []
     expected_code = code_fingerprint()["fingerprint"]
+    remaining = iter(pending)
     with open_client(cfg.executor) as client:
-        # the plan travels with each task (it is small): no scattered copy that dies with its workers
-        tasks = as_completed([client.submit(run_chunk, plan, str(path), cid, code_index, expected_code,
-                                            key=task_key(plan, path, cid), retries=2, pure=False)
-                              for cid in pending])
+        tasks = as_completed()
         watch = ClusterWatch(client, cfg.executor, lock)
+
+        def submit_more() -> None:
+            # a window of tasks in flight, not the whole study: the plan travels with each task
+            # (no scattered copy that dies with its workers), so the scheduler holds a window of them
+            while tasks.count() < watch.window and (cid := next(remaining, None)) is not None:
+                tasks.add(client.submit(run_chunk, plan, str(path), cid, code_index, expected_code,
+                                        key=task_key(plan, path, cid), retries=2, pure=False))
+
         total = plan.grid.n_chunks
         with tqdm(total=total, initial=total - len(pending), unit="chunk", desc=plan.study,
                   disable=not cfg.progress, smoothing=0.1) as bar:
-            for future in _completed(tasks, watch):
+            for future in _completed(tasks, watch, submit_more):
                 if future.status == "cancelled":
                     raise RunFailed(f"lost the Dask scheduler ({watch.where}): chunks finished so far are kept, "
                                     "run the same command again to resume")
-                if future.status == "error":
-                    exc = future.exception()
-                    if isinstance(exc, CodeMismatch):
-                        raise RunFailed(str(exc))
-                    failed.append((future.key, exc))
-                else:
-                    try:
-                        outcome = future.result(timeout=1)
-                    except TimeoutError:  # its worker died before the result was read: rescheduled
-                        tasks.add(future)
-                        continue
-                    if outcome.storage_error:
-                        raise RunFailed(f"the store cannot be written: {outcome.storage_error}; chunks finished "
-                                        "so far are kept, run the same command again once it can")
-                    outcomes.append(outcome)
+                try:
+                    outcome = future.result(timeout=1) if future.status != "error" else future.exception(timeout=1)
+                except (TimeoutError, OSError):
+                    # its worker died before the result was read (the task is rescheduled) or the
+                    # scheduler cannot be reached: wait for it again, within the watch's limits
+                    watch.check()
+                    time.sleep(0.1)
+                    tasks.add(future)
+                    continue
                 future.release()
+                if isinstance(outcome, CodeMismatch):
+                    raise RunFailed(str(outcome))
+                if isinstance(outcome, BaseException):
+                    failed.append((future.key, outcome))
+                elif outcome.storage_error:
+                    raise RunFailed(f"the store cannot be written: {outcome.storage_error}; chunks finished so far "
+                                    "are kept, run the same command again once it can")
+                else:
+                    outcomes.append(outcome)
                 bar.update(1)
                 lock.check()
     elapsed = time.perf_counter() - start
@@ -183,9 +192,13 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_i
                         "again to compute them")
 
 
-def _completed(tasks, watch: "ClusterWatch"):
-    """The futures of ``tasks`` as they complete, checking the cluster's health while waiting."""
-    while not tasks.is_empty():
+def _completed(tasks, watch: "ClusterWatch", submit_more):
+    """The futures of ``tasks`` as they complete, topped up by ``submit_more`` and checking the
+    cluster's health while waiting."""
+    while True:
+        submit_more()
+        if tasks.is_empty():
+            return
         batch = tasks.next_batch(block=False)
         if batch:
             yield from batch
@@ -200,11 +213,17 @@ class ClusterWatch:
     unreachable as long."""
 
     POLL = 2.0  # seconds between asking the scheduler for its workers
+    MIN_WINDOW = 16  # tasks in flight while the cluster is still starting (a batch queue's jobs)
 
     def __init__(self, client, executor, lock: StoreLock):
         self.client, self.timeout, self.lock = client, executor.worker_timeout, lock
         self.where = executor.address or "local cluster"
         self.last_checked = self.healthy_since = time.monotonic()
+        self.window = self._window(client.scheduler_info(n_workers=-1)["workers"])
+
+    def _window(self, workers: dict) -> int:
+        """Two tasks per worker thread: one running, one queued behind it."""
+        return max(self.MIN_WINDOW, 2 * sum(w.get("nthreads", 1) for w in workers.values()))
 
     def check(self) -> None:
         self.lock.check()
@@ -214,10 +233,13 @@ class ClusterWatch:
         self.last_checked = now
         problem = None
         try:
-            if self.client.status != "running":
+            workers = self.client.scheduler_info(n_workers=-1)["workers"] if self.client.status == "running" else None
+            if workers is None:
                 problem = f"lost the Dask scheduler ({self.where})"
-            elif not self.client.scheduler_info(n_workers=-1)["workers"]:
+            elif not workers:
                 problem = f"no Dask worker left on {self.where}"
+            else:
+                self.window = self._window(workers)
         except (OSError, TimeoutError):
             problem = f"lost the Dask scheduler ({self.where})"
         if problem is None:

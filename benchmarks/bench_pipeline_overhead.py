@@ -38,9 +38,8 @@ import psutil
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from hydra import compose, initialize_config_dir  # noqa: E402
 
-from pipeline.cli import CONF_DIR, register_configs  # noqa: E402
+from pipeline.cli import compose  # noqa: E402
 from pipeline.config import ExecutorConfig, apply_schema  # noqa: E402
 from pipeline.executor import open_client  # noqa: E402
 from pipeline.plan import make_plan  # noqa: E402
@@ -86,9 +85,7 @@ def worker_peak_rss() -> float:
 
 def bare_kernel_seconds(points: int, transient: int, kept: int, chunk_points: int, threads: int) -> float:
     """The same chunks through the kernel and period detection only: no Dask, no store."""
-    register_configs()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = apply_schema(compose("config", overrides=study_overrides(points, transient, kept, Path("/tmp"), chunk_points)))
+    cfg = apply_schema(compose(study_overrides(points, transient, kept, Path("/tmp"), chunk_points)))
     plan = make_plan(cfg)
     compute_chunk(plan, 0)  # warm the compiled kernel
     start = time.perf_counter()

@@ -43,15 +43,21 @@ def _fail(message: str) -> None:
     sys.exit(2)
 
 
+def compose(overrides: list[str]) -> DictConfig:
+    """The config ``python -m pipeline <overrides>`` runs, composed as Hydra's own run does."""
+    from hydra import compose as hydra_compose, initialize_config_dir
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return hydra_compose(config_name="config", overrides=overrides)
+
+
 def preflight(overrides: list[str]) -> None:
     """Compose and validate exactly as the run will; exit 2 with one line on any mistake."""
-    from hydra import compose, initialize_config_dir
-
     from pipeline.run import prepare
 
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            cfg = compose(config_name="config", overrides=overrides)
+        cfg = compose(overrides)
     except MissingConfigException as exc:
         options = f": allowed {', '.join(sorted(exc.options))}" if exc.options else ""
         _fail(f"{exc.missing_cfg_file or one_line(exc)} does not exist{options}")

@@ -10,9 +10,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 
-from pipeline.cli import CONF_DIR, register_configs
+from pipeline.cli import compose
 from pipeline.config import apply_schema
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -25,10 +24,7 @@ TINY = ["study.axes.frequency.linspace=[0.6,1.8,10]", "solver.transient_periods=
 
 def make_config(tmp_path, *overrides):
     """The validated Config that `python -m pipeline <overrides>` would run, rooted in tmp_path."""
-    register_configs()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"results_root={tmp_path}", *overrides])
-    return apply_schema(cfg)
+    return apply_schema(compose([f"results_root={tmp_path}", *overrides]))
 
 
 def run_cli(*args, cwd=None, timeout=300):

@@ -52,19 +52,25 @@ def compose(overrides: list[str]) -> DictConfig:
         return hydra_compose(config_name="config", overrides=overrides)
 
 
+def load_config(overrides: list[str]) -> Config:
+    """The validated config of ``overrides``; every composition or schema mistake is a ConfigError
+    whose one line names the key."""
+    try:
+        cfg = compose(overrides)
+    except MissingConfigException as exc:
+        options = f": allowed {', '.join(sorted(exc.options))}" if exc.options else ""
+        raise ConfigError(f"{exc.missing_cfg_file or one_line(exc)} does not exist{options}") from None
+    except Exception as exc:  # Hydra's override and composition errors
+        raise ConfigError(one_line(exc)) from None
+    return apply_schema(cfg)
+
+
 def preflight(overrides: list[str]) -> None:
     """Compose and validate exactly as the run will; exit 2 with one line on any mistake."""
     from pipeline.run import prepare
 
     try:
-        cfg = compose(overrides)
-    except MissingConfigException as exc:
-        options = f": allowed {', '.join(sorted(exc.options))}" if exc.options else ""
-        _fail(f"{exc.missing_cfg_file or one_line(exc)} does not exist{options}")
-    except Exception as exc:  # Hydra's override and composition errors
-        _fail(one_line(exc))
-    try:
-        prepare(apply_schema(cfg))
+        prepare(load_config(overrides))
     except ConfigError as exc:
         _fail(str(exc))
 

@@ -28,7 +28,22 @@ from gearmodels.params import ParameterError
 
 
 class ConfigError(ValueError):
-    """A config mistake, reported as one line before any work starts."""
+    """A config mistake, reported as one line before any work starts.
+
+    ``key`` is the config key the line begins with (``solver.steps_per_period``, or a config
+    group option such as ``model/nonexistent``), None where the mistake is not one key's.
+    """
+
+    @property
+    def key(self) -> str | None:
+        found = _LEADING_KEY.match(str(self))
+        if found and found.group(1) in {f.name for f in dataclasses.fields(Config)}:
+            return found.group(0)
+        return None
+
+
+# a dotted config key, optionally indexed (study.axes.damping.values[1]) or a group option (model/x)
+_LEADING_KEY = re.compile(r"([A-Za-z_]\w*)(?:[./][\w+-]+|\[\d+\])*(?=[ :]|$)")
 
 
 @dataclass

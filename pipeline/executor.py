@@ -71,8 +71,19 @@ def check_executor(cfg: ExecutorConfig, task_bytes: int) -> None:
 
 
 @contextlib.contextmanager
-def open_client(cfg: ExecutorConfig):
-    """Yield a ``distributed.Client``; a LocalCluster it started is closed on exit."""
+def open_client(cfg: ExecutorConfig, given=None):
+    """Yield ``given`` (a caller's ``distributed.Client``, left open), or a client of the executor
+    ``cfg`` describes, closed on exit with any LocalCluster it started."""
+    if given is not None:
+        log.info("dask: the caller's client, %d worker(s) now", len(given.scheduler_info(n_workers=-1)["workers"]))
+        yield given
+        return
+    with _own_client(cfg) as client:
+        yield client
+
+
+@contextlib.contextmanager
+def _own_client(cfg: ExecutorConfig):
     from distributed import Client, LocalCluster
 
     _quiet_distributed()

@@ -32,8 +32,9 @@ class RunFailed(RuntimeError):
     """The run could not finish (exit status 1); what it finished is kept in the store."""
 
 
-def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
-    """Every check that can refuse the run, with nothing created yet."""
+def prepare(cfg: Config, client=None) -> tuple[StudyPlan, Path]:
+    """Every check that can refuse the run, with nothing created yet (the executor's only when the
+    run starts its own client)."""
     validate_settings(cfg)
     path = store_path(cfg)
     if cfg.stage in ("plot", "verify", "repair") and not path.exists():
@@ -58,13 +59,18 @@ def prepare(cfg: Config) -> tuple[StudyPlan, Path]:
         raise ConfigError(f"chunk_points = {cfg.chunk_points} with {workers} concurrent task(s) needs about "
                           f"{need / 2**30:.1f} GiB of memory but {available / 2**30:.1f} GiB is available: "
                           "allowed a smaller chunk_points or fewer executor.n_workers")
-    check_executor(cfg.executor, plan.estimated_task_bytes())
+    if client is None:
+        check_executor(cfg.executor, plan.estimated_task_bytes())
     return plan, path
 
 
-def run_study(cfg: Config) -> Path:
-    """Run (or resume) the study ``cfg`` describes and draw its figures; return the store path."""
-    plan, path = prepare(cfg)
+def run_study(cfg: Config, client=None) -> Path:
+    """Run (or resume) the study ``cfg`` describes and draw its figures; return the store path.
+
+    ``client``: a ``distributed.Client`` to compute on instead of the one ``cfg.executor``
+    describes; it is left open.
+    """
+    plan, path = prepare(cfg, client)
     if cfg.stage == "verify":
         check_store(path, plan)
         return path
@@ -83,7 +89,7 @@ def run_study(cfg: Config) -> Path:
                      plan.grid.n_chunks, "x".join(map(str, plan.grid.chunk_shape)), len(pending), path)
             if pending:
                 code_index = code_index_for_run(path, code_fingerprint(), cfg.resume_with_changed_code)
-                compute(cfg, plan, path, pending, code_index, lock)
+                compute(cfg, plan, path, pending, code_index, lock, client)
         if cfg.stage == "repair":
             check_store(path, plan)
             return path
@@ -122,7 +128,8 @@ def check_store(path: Path, plan: StudyPlan) -> None:
                             "run again to finish")
 
 
-def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_index: int, lock: StoreLock) -> None:
+def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_index: int, lock: StoreLock,
+            client=None) -> None:
     """Integrate the pending chunks on the configured Dask cluster, with a progress bar.
 
     Each future is released as soon as it is read: a finished task's result never has to outlive
@@ -136,7 +143,7 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_i
     failed, outcomes = [], []
     expected_code = code_fingerprint()["fingerprint"]
     remaining = iter(pending)
-    with open_client(cfg.executor) as client:
+    with open_client(cfg.executor, client) as client:
         tasks = as_completed()
         watch = ClusterWatch(client, cfg.executor, lock)
 

@@ -1,0 +1,114 @@
+"""The Python API: run a study by name from a notebook, open its store, list what is shipped.
+
+::
+
+    from pipeline import api
+
+    api.studies()                                   # the shipped studies
+    ds = api.run("quickstart", {"model.params.b": 0.5, "study.axes.frequency.linspace": [0.5, 2, 200]},
+                 results_root="~/gear-results")     # runs (or resumes) it, returns the dataset
+    ds = api.open_study("quickstart", results_root="~/gear-results")
+
+Composition and validation are the command line's: the same configs, overrides and checks, the
+same one-line messages, raised as :class:`ConfigError` (``exc.key`` names the config key). A run
+computes on the ``client`` given (a ``distributed.Client`` the caller already has, left open), or
+starts the cluster its executor describes, as ``python -m pipeline`` does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import xarray as xr
+
+from pipeline.config import ConfigError, store_path
+
+__all__ = ["run", "load", "open_study", "store_of", "studies", "ConfigError"]
+
+
+def studies() -> list[str]:
+    """The names of the shipped studies (``conf/study/*.yaml``)."""
+    from pipeline.cli import CONF_DIR
+
+    return sorted(p.stem for p in (CONF_DIR / "study").glob("*.yaml"))
+
+
+def _format(value: Any) -> str:
+    """A Python value in Hydra's override grammar."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if value is None:
+        return "null"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return "'" + value.replace("\\", "\\\\").replace("'", "\\'") + "'"
+    if isinstance(value, Mapping):
+        return "{" + ",".join(f"{k}:{_format(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, Sequence):
+        return "[" + ",".join(_format(v) for v in value) + "]"
+    raise ConfigError(f"override value {value!r} is not allowed: numbers, strings, booleans, None, lists, mappings")
+
+
+def _overrides(overrides: Mapping[str, Any] | Sequence[str]) -> list[str]:
+    if isinstance(overrides, Mapping):
+        return [f"{key}={_format(value)}" for key, value in overrides.items()]
+    if isinstance(overrides, str):
+        raise ConfigError(f"overrides = {overrides!r} is not allowed: a mapping of keys to values, or a list of "
+                          "'key=value' strings")
+    return list(overrides)
+
+
+def load(study: str = "quickstart", overrides: Mapping[str, Any] | Sequence[str] = (), *,
+         results_root: str | Path | None = None, executor: str | None = None, stage: str = "all"):
+    """The validated config (``pipeline.config.Config``) that a run of ``study`` with ``overrides`` uses."""
+    from pipeline.cli import load_config
+
+    chosen = [f"study={study}", f"stage={stage}", "progress=false"]
+    if executor is not None:
+        chosen.append(f"executor={executor}")
+    if results_root is not None:
+        chosen.append(f"results_root={_format(str(Path(results_root).expanduser()))}")
+    return load_config([*chosen, *_overrides(overrides)])
+
+
+def run(study: str = "quickstart", overrides: Mapping[str, Any] | Sequence[str] = (), *,
+        results_root: str | Path | None = None, executor: str | None = None, client=None,
+        stage: str = "all") -> xr.Dataset:
+    """Run (or resume) ``study`` with ``overrides`` and return its dataset, opened lazily from the store.
+
+    ``overrides``: ``{"model.params.b": 0.5, "solver.kept_periods": 200}`` or the command line's
+    ``["model.params.b=0.5", ...]``. ``executor``: a config of ``conf/executor`` (``local``,
+    ``distributed`` with ``executor.address`` in the overrides, ``slurm``, ``pbs``); ``client``: a
+    ``distributed.Client`` to compute on instead. ``stage``: as on the command line (``run`` skips
+    the figures). Bad input raises :class:`ConfigError` before any work; a run that cannot finish
+    raises ``pipeline.run.RunFailed``, keeping what it finished.
+    """
+    from pipeline.run import run_study
+
+    cfg = load(study, overrides, results_root=results_root, executor=executor, stage=stage)
+    return xr.open_zarr(run_study(cfg, client=client))
+
+
+def store_of(study: str, results_root: str | Path = "results") -> Path:
+    """Where the store of ``study`` under ``results_root`` lives (it need not exist)."""
+    from pipeline.config import Config
+
+    cfg = Config()
+    cfg.study.name, cfg.results_root = study, str(Path(results_root).expanduser())
+    return store_path(cfg)
+
+
+def open_study(study: str, results_root: str | Path = "results") -> xr.Dataset:
+    """The dataset of a study's store, opened lazily with plain xarray."""
+    path = store_of(study, results_root)
+    if not path.exists():
+        raise ConfigError(f"study.name = {study!r} has no store under results_root {str(path.parents[1])!r}: "
+                          f"allowed a study run there ({', '.join(_stored(path.parents[1])) or 'none yet'})")
+    return xr.open_zarr(path)
+
+
+def _stored(root: Path) -> list[str]:
+    return sorted(p.parent.name for p in root.glob("*/store.zarr")) if root.is_dir() else []

@@ -24,6 +24,7 @@ from gearmodels.params import Param, ParameterError
 from pipeline.config import Config, ConfigError
 from pipeline.outputs import replacing
 from pipeline.plan import StudyPlan, grid_point
+from pipeline.store import CF_CONVENTIONS, cf_attrs
 
 log = logging.getLogger("pipeline")
 
@@ -140,10 +141,10 @@ def branches_dataset(result, model, c, seconds: float) -> xr.Dataset:
         poincare[row, : branch.period] = p.poincare
         mu[row] = p.multipliers
     codes = {kind: k + 1 for k, kind in enumerate(KINDS)}
-    return xr.Dataset(
+    return cf_attrs(xr.Dataset(
         {"branch": ("point", np.array([i for i, _, _ in points], dtype=np.int32), {"long_name": "branch index"}),
          "period": ("point", np.array([b.period for _, b, _ in points], dtype=np.int32),
-                    {"long_name": "orbit period", "units": "forcing periods"}),
+                    {"long_name": "orbit period (forcing periods)", "units": "1"}),
          c.parameter: ("point", np.array([p.parameter for _, _, p in points]), {"long_name": "continued parameter"}),
          "poincare": (("point", "poincare_index", "state"), poincare,
                       {"long_name": "states at the ends of the orbit's forcing periods (from phase 0), NaN-padded"}),
@@ -155,10 +156,10 @@ def branches_dataset(result, model, c, seconds: float) -> xr.Dataset:
                          {"long_name": "bifurcation at this point", "flag_values": list(range(len(KINDS) + 1)),
                           "flag_meanings": "none " + " ".join(KINDS)})},
         coords={"state": list(model.state_names)},
-        attrs={"model": model.name, "parameter": c.parameter, "start": c.start, "bounds": list(c.bounds),
-               "steps_per_period": c.steps_per_period, "branch_ends": " | ".join(b.end for b in result.branches),
+        attrs={"Conventions": CF_CONVENTIONS, "model": model.name, "parameter": c.parameter, "start": c.start,
+               "bounds": list(c.bounds), "steps_per_period": c.steps_per_period, "branch_ends": " | ".join(b.end for b in result.branches),
                "branch_parents": [-1 if b.parent is None else b.parent for b in result.branches],
-               "wall_seconds": seconds})
+               "wall_seconds": seconds}))
 
 
 _PERIOD_COLOURS = {1: "tab:blue", 2: "tab:orange", 4: "tab:green", 8: "tab:red", 16: "tab:purple"}

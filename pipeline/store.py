@@ -13,6 +13,11 @@ Layout (readable with plain ``xarray.open_zarr``):
   A chunk is marked done only after all its data is written.
 
 Every array's codec chain ends with a crc32c checksum (stores made before it have none).
+
+Every attribute is one netCDF can hold (strings, numbers, numeric lists; mappings and lists of
+strings as JSON text) and the metadata follows CF (``Conventions``), so ``ds.to_netcdf`` exports
+a store; ``open_store`` also gives ``flag_values`` their variable's type, which zarr's JSON attrs
+do not keep.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import os
 import shutil
 import warnings
 from dataclasses import replace
+from numbers import Number
 from pathlib import Path
 
 import dask.array as da
@@ -49,6 +55,38 @@ CHECKSUM = Crc32cCodec()
 _COORD_CODECS = (ZstdCodec(level=0), CHECKSUM)  # zarr's default for coordinates, checksummed
 #: attrs that differ between two otherwise identical stores
 VOLATILE_ATTRS = ("created", "git_commit", "versions", "project_version")
+#: the CF version whose rules the metadata follows (atomic string coordinates need CF-1.8 or later)
+CF_CONVENTIONS = "CF-1.10"
+#: the gridded records whose quality the integration status tells
+_STATUS_OF = ("poincare", "x_max", "x_min", "period", "local_maxima", "lyapunov", "lyapunov_per_period",
+              "zero_one_K", "motion")
+
+
+def _netcdf_attr(value):
+    """``value`` as a netCDF attribute: strings, numbers and numeric arrays or lists as they are,
+    anything else (a mapping, a list holding strings) as JSON text."""
+    if isinstance(value, (str, np.ndarray, np.number)) or (isinstance(value, Number) and not isinstance(value, bool)):
+        return value
+    if isinstance(value, (list, tuple)) and all(isinstance(v, Number) and not isinstance(v, bool) for v in value):
+        return list(value)
+    return json.dumps(value, default=str)
+
+
+def cf_attrs(ds: xr.Dataset) -> xr.Dataset:
+    """Every attribute of ``ds`` made netCDF-safe (in place, also those of stores written before
+    they were), with each ``flag_values`` in its variable's own type, as CF requires."""
+    for attrs in [ds.attrs, *(variable.attrs for variable in ds.variables.values())]:
+        attrs.update({key: _netcdf_attr(value) for key, value in attrs.items()})
+    for variable in ds.variables.values():
+        if "flag_values" in variable.attrs:
+            variable.attrs["flag_values"] = np.asarray(variable.attrs["flag_values"], dtype=variable.dtype)
+    return ds
+
+
+def open_store(path: Path | str, **kwargs) -> xr.Dataset:
+    """``xarray.open_zarr(path, **kwargs)`` with the attributes as CF and netCDF want them, so that
+    ``open_store(path).to_netcdf("study.nc")`` writes a CF file of any store, old ones included."""
+    return cf_attrs(xr.open_zarr(path, **kwargs))
 
 
 def _grid_coords(plan: StudyPlan) -> dict:
@@ -103,7 +141,8 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
                     "flag_meanings": "not_computed diverged not_periodic",
                     "comment": f"n >= 1: period-n, up to solver.max_period = {solver.max_period}"}),
         "status": (dims, empty(dtype=np.int8, fill=NOT_COMPUTED),
-                   {"long_name": "integration status", "units": "1", "flag_values": [NOT_COMPUTED, 0, 1],
+                   {"long_name": "integration status", "standard_name": "status_flag", "units": "1",
+                    "flag_values": [NOT_COMPUTED, 0, 1],
                     "flag_meanings": "not_computed ok diverged",
                     "comment": f"diverged: state non-finite or beyond solver.divergence_bound = {solver.divergence_bound:g}"}),
     }
@@ -126,8 +165,11 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
         coords.update(series_coords)
     ds = xr.Dataset({k: xr.Variable(*v) for k, v in variables.items()},
                     coords={k: xr.Variable(*v) for k, v in coords.items()})
+    for name in _STATUS_OF:
+        if name in ds.data_vars:
+            ds.variables[name].attrs["ancillary_variables"] = "status"
     ds.attrs.update(
-        title=f"gear-dynamics study {plan.study!r} on model {model.name!r}",
+        Conventions=CF_CONVENTIONS, title=f"gear-dynamics study {plan.study!r} on model {model.name!r}",
         study=plan.study, model=model.name, model_description=model.description, model_source=model.source,
         model_params=json.dumps({k: v for k, v in plan.params.items() if k not in grid.swept_params}), config_yaml=plan.config_yaml, config_hash=plan.config_hash,
         config_hash_covers=list(HASHED_KEYS), **provenance(),
@@ -137,7 +179,7 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
             f"along {grid.continued}, {grid.direction}: each point starts from the state the previous point "
             f"along {grid.continued} ended in (the first from the initial state)"
             + (f"; dimension {grid.axes[0].name} tells the up and down sweeps apart" if grid.direction == "both" else ""))
-    return ds
+    return cf_attrs(ds)
 
 
 def _analysis_template(plan: StudyPlan, empty):
@@ -184,7 +226,7 @@ def _series_template(plan: StudyPlan):
     phase = np.arange(n_samples) / plan.solver.steps_per_period
     coords = {"series_point": ("series_point", np.arange(n_series), {"long_name": "time-series point index"}),
               "sample_phase": ("sample", phase, {"long_name": "time after the transient in forcing periods",
-                                                 "units": "forcing periods"})}
+                                                 "units": "1"})}
     omega = []
     for axis_i, axis in enumerate(plan.grid.axes):
         picked = [axis.values[p[axis_i]] for p in plan.series_points]

@@ -24,6 +24,7 @@ from typing import Any
 import xarray as xr
 
 from pipeline.config import ConfigError, store_path
+from pipeline.store import open_store
 
 __all__ = ["run", "load", "open_study", "store_of", "studies", "ConfigError"]
 
@@ -89,7 +90,7 @@ def run(study: str = "quickstart", overrides: Mapping[str, Any] | Sequence[str] 
     from pipeline.run import run_study
 
     cfg = load(study, overrides, results_root=results_root, executor=executor, stage=stage)
-    return xr.open_zarr(run_study(cfg, client=client))
+    return open_store(run_study(cfg, client=client))
 
 
 def store_of(study: str, results_root: str | Path = "results") -> Path:
@@ -102,12 +103,13 @@ def store_of(study: str, results_root: str | Path = "results") -> Path:
 
 
 def open_study(study: str, results_root: str | Path = "results") -> xr.Dataset:
-    """The dataset of a study's store, opened lazily with plain xarray."""
+    """The dataset of a study's store, opened lazily (``pipeline.store.open_store``: plain
+    xarray, with CF's typed ``flag_values``)."""
     path = store_of(study, results_root)
     if not path.exists():
         raise ConfigError(f"study.name = {study!r} has no store under results_root {str(path.parents[1])!r}: "
                           f"allowed a study run there ({', '.join(_stored(path.parents[1])) or 'none yet'})")
-    return xr.open_zarr(path)
+    return open_store(path)
 
 
 def _stored(root: Path) -> list[str]:

@@ -1,6 +1,7 @@
 """``python -m pipeline study=<name> [overrides]``: a Hydra app with one-line config errors.
 
-Hydra composes ``conf/`` (groups model, study, solver, executor). Before Hydra's own run, the same
+Hydra composes the shipped configs, the package ``pipeline.conf`` (the top-level ``conf/`` of the
+source tree: groups model, study, solver, executor), plus any folder on ``hydra.searchpath``. Before Hydra's own run, the same
 composition and every check of the study are done once in a preflight, so a mistyped key, a
 missing option or an out-of-range value ends in one line naming the key and what is allowed,
 with exit status 2 and nothing created.
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import sys
-from pathlib import Path
+from importlib import resources
 
 import hydra
 from hydra.core.config_store import ConfigStore
@@ -21,7 +22,9 @@ from gearmodels.models import available_models, get_model
 from gearmodels.params import Harmonics
 from pipeline.config import Config, ConfigError, apply_schema, one_line
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+#: the package holding the shipped configs; found through the import system, so an installed copy
+#: (editable or a wheel) and a source tree on PYTHONPATH each use their own
+CONF_MODULE = "pipeline.conf"
 log = logging.getLogger("pipeline")
 
 
@@ -38,6 +41,16 @@ def register_configs() -> None:
                     node={"name": name, "params": params, "initial_state": {s: 0.0 for s in model.state_names}})
 
 
+def shipped_configs(group: str) -> list[str]:
+    """The option names of a config group (model, study, solver, executor) that ship with the package."""
+    return sorted(f.name.removesuffix(".yaml") for f in (resources.files(CONF_MODULE) / group).iterdir()
+                  if f.name.endswith(".yaml"))
+
+
+def shipped_studies() -> list[str]:
+    return shipped_configs("study")
+
+
 def _fail(message: str) -> None:
     print(f"error: {message}", file=sys.stderr)
     sys.exit(2)
@@ -45,10 +58,10 @@ def _fail(message: str) -> None:
 
 def compose(overrides: list[str]) -> DictConfig:
     """The config ``python -m pipeline <overrides>`` runs, composed as Hydra's own run does."""
-    from hydra import compose as hydra_compose, initialize_config_dir
+    from hydra import compose as hydra_compose, initialize_config_module
 
     register_configs()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+    with initialize_config_module(config_module=CONF_MODULE, version_base="1.3"):
         return hydra_compose(config_name="config", overrides=overrides)
 
 
@@ -69,7 +82,7 @@ def preflight(overrides: list[str]) -> None:
         _fail(str(exc))
 
 
-@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
+@hydra.main(version_base="1.3", config_path=f"pkg://{CONF_MODULE}", config_name="config")
 def hydra_main(cfg: DictConfig) -> None:
     from pipeline.lock import LockLost
     from pipeline.run import RunFailed, StoreProblems, run_study

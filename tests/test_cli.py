@@ -2,7 +2,7 @@
 
 import yaml
 
-from pipeline.cli import CONF_DIR
+from pipeline.cli import shipped_configs
 from tests.conftest import run_cli
 
 
@@ -10,7 +10,7 @@ def test_help_lists_the_config_groups_and_options():
     result = run_cli("--help")
     assert result.returncode == 0
     for group in ("model", "solver", "executor", "study"):
-        options = ", ".join(sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml")))
+        options = ", ".join(shipped_configs(group))
         assert f"{group}: {options}" in result.stdout
 
 

@@ -5,12 +5,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pipeline.cli import CONF_DIR
+from pipeline.cli import shipped_studies
 from pipeline.plan import make_plan
 from pipeline.tasks import compute_chunk
 from tests.conftest import make_config
 
-STUDIES = sorted(p.stem for p in (CONF_DIR / "study").glob("*.yaml"))
+STUDIES = shipped_studies()
 
 
 @pytest.mark.parametrize("study", STUDIES)

@@ -61,6 +61,11 @@ hydra:
     disable_existing_loggers: false
   run:
     dir: .
+  # -m (multirun): each job runs as its own study, <study.name>--<its overrides> (pipeline/multirun.py);
+  # Hydra's record of the sweep (multirun.yaml) goes beside the stores, under a name no study can have
+  sweep:
+    dir: ${results_root}/_multirun
+    subdir: .
   output_subdir: null
   job:
     chdir: false

@@ -14,17 +14,22 @@ import sys
 from importlib import resources
 
 import hydra
+from hydra._internal.utils import get_args_parser
 from hydra.core.config_store import ConfigStore
+from hydra.core.hydra_config import HydraConfig
 from hydra.errors import MissingConfigException
+from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from gearmodels.models import available_models, get_model
 from gearmodels.params import Harmonics
 from pipeline.config import Config, ConfigError, apply_schema, one_line
+from pipeline.multirun import job_study_name, refuse_axis_sweeps, swept_keys, sweep_jobs
 
 #: the package holding the shipped configs; found through the import system, so an installed copy
 #: (editable or a wheel) and a source tree on PYTHONPATH each use their own
 CONF_MODULE = "pipeline.conf"
+MULTIRUN_FLAGS = {"-m", "--multirun"}
 log = logging.getLogger("pipeline")
 
 
@@ -65,21 +70,51 @@ def compose(overrides: list[str]) -> DictConfig:
         return hydra_compose(config_name="config", overrides=overrides)
 
 
-def preflight(overrides: list[str]) -> None:
-    """Compose and validate exactly as the run will; exit 2 with one line on any mistake."""
-    from pipeline.run import prepare
-
+def _compose_or_fail(overrides: list[str]) -> DictConfig:
     try:
-        cfg = compose(overrides)
+        return compose(overrides)
     except MissingConfigException as exc:
         options = f": allowed {', '.join(sorted(exc.options))}" if exc.options else ""
         _fail(f"{exc.missing_cfg_file or one_line(exc)} does not exist{options}")
     except Exception as exc:  # Hydra's override and composition errors
         _fail(one_line(exc))
+
+
+def _prepare_or_fail(cfg: DictConfig):
+    from pipeline.run import prepare
+
     try:
-        prepare(apply_schema(cfg))
+        return prepare(apply_schema(cfg))
     except ConfigError as exc:
         _fail(str(exc))
+
+
+def preflight(overrides: list[str]) -> None:
+    """Compose and validate exactly as the run will; exit 2 with one line on any mistake."""
+    _prepare_or_fail(_compose_or_fail(overrides))
+
+
+def preflight_multirun(overrides: list[str]) -> None:
+    """The preflight of every job of ``-m <overrides>``, each under the study name it will run as,
+    and the multirun's own mistakes: a sweep that a study axis should do, two different configs
+    for one store."""
+    try:
+        jobs, swept = sweep_jobs(overrides), swept_keys(overrides)
+    except Exception as exc:  # Hydra's override grammar errors
+        _fail(one_line(exc))
+    configs: dict = {}
+    for job in jobs:
+        cfg = _compose_or_fail(job)
+        cfg.study.name = job_study_name(cfg.study.name, job, swept)
+        plan, path = _prepare_or_fail(cfg)
+        try:
+            refuse_axis_sweeps(swept, plan.grid)
+        except ConfigError as exc:
+            _fail(str(exc))
+        other = configs.setdefault(path, (plan.config_hash, job))
+        if other[0] != plan.config_hash:
+            _fail(f"study.name = {cfg.study.name!r} is the store of jobs {' '.join(other[1])!r} and {' '.join(job)!r}, "
+                  "which differ: allowed jobs with distinct study names (set study.name per job)")
 
 
 @hydra.main(version_base="1.3", config_path=f"pkg://{CONF_MODULE}", config_name="config")
@@ -87,6 +122,11 @@ def hydra_main(cfg: DictConfig) -> None:
     from pipeline.lock import LockLost
     from pipeline.run import RunFailed, StoreProblems, run_study
 
+    hydra_cfg = HydraConfig.get()
+    if hydra_cfg.mode == RunMode.MULTIRUN:
+        # the sweep itself is in the command line Hydra read, not in the job's config
+        swept = swept_keys(get_args_parser().parse_args().overrides)
+        cfg.study.name = job_study_name(cfg.study.name, list(hydra_cfg.overrides.task), swept)
     try:
         path = run_study(apply_schema(cfg))
     except ConfigError as exc:
@@ -103,6 +143,10 @@ def hydra_main(cfg: DictConfig) -> None:
 def main() -> None:
     register_configs()
     args = sys.argv[1:]
-    if not any(a.startswith("-") for a in args):
+    flags = {a for a in args if a.startswith("-")}
+    # other flags (--help, --cfg, --config-dir, ...) take values or change the composition: Hydra alone reads them
+    if not flags:
         preflight(args)
+    elif flags <= MULTIRUN_FLAGS:
+        preflight_multirun([a for a in args if a not in flags])
     hydra_main()

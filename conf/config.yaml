@@ -70,15 +70,17 @@ hydra:
   job:
     chdir: false
   help:
-    app_name: pipeline
+    app_name: gearsweep
     header: |
-      pipeline: config-driven parameter studies of nonlinear spur-gear dynamics.
+      gearsweep: config-driven parameter studies of nonlinear spur-gear dynamics.
       Runs a study (a labelled grid of model and solver parameters) on Dask, stores the
       results in results/<study>/store.zarr and draws figures in results/<study>/figures/.
-      Usage: python -m pipeline study=<name> [key=value ...]
+      Usage: gearsweep study=<name> [key=value ...]   (or: python -m pipeline ...)
     footer: |
       Examples:
-        python -m pipeline                                   # the quickstart study
-        python -m pipeline study=seed003_sdof_frequency      # seed 003's grid on the SDOF model
-        python -m pipeline study=quickstart stage=plot       # redraw the figures only
-        python -m pipeline --cfg job study=quickstart        # show the composed config
+        gearsweep                                            # the quickstart study
+        gearsweep study=seed003_sdof_frequency               # seed 003's grid on the SDOF model
+        gearsweep study=quickstart stage=plot                # redraw the figures only
+        gearsweep --cfg job study=quickstart                 # show the composed config
+        gearsweep hydra.searchpath=[file:///home/me/my_confs] study=my_study   # your own studies
+        gearsweep -m model.params.b=0.5,1.0                  # one store per job: quickstart--model.params.b_0.5, ...

@@ -1,10 +1,11 @@
-"""``python -m pipeline study=<name> [overrides]``: a Hydra app with one-line config errors.
+"""``gearsweep study=<name> [overrides]`` (or ``python -m pipeline ...``): a Hydra app with one-line
+config errors.
 
 Hydra composes the shipped configs, the package ``pipeline.conf`` (the top-level ``conf/`` of the
-source tree: groups model, study, solver, executor), plus any folder on ``hydra.searchpath``. Before Hydra's own run, the same
-composition and every check of the study are done once in a preflight, so a mistyped key, a
-missing option or an out-of-range value ends in one line naming the key and what is allowed,
-with exit status 2 and nothing created.
+source tree: groups model, study, solver, executor), and any folder on ``hydra.searchpath``. Before
+Hydra's own run, the same composition and every check of the study are done once in a preflight
+(for ``-m``, once per job), so a mistyped key, a missing option or an out-of-range value ends in
+one line naming the key and what is allowed, with exit status 2 and nothing created.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import logging
 import sys
 from importlib import resources
+from pathlib import Path
 
 import hydra
 from hydra._internal.utils import get_args_parser
@@ -102,7 +104,7 @@ def preflight_multirun(overrides: list[str]) -> None:
         jobs, swept = sweep_jobs(overrides), swept_keys(overrides)
     except Exception as exc:  # Hydra's override grammar errors
         _fail(one_line(exc))
-    configs: dict = {}
+    configs: dict[Path, tuple[str, list[str]]] = {}
     for job in jobs:
         cfg = _compose_or_fail(job)
         cfg.study.name = job_study_name(cfg.study.name, job, swept)
@@ -113,8 +115,8 @@ def preflight_multirun(overrides: list[str]) -> None:
             _fail(str(exc))
         other = configs.setdefault(path, (plan.config_hash, job))
         if other[0] != plan.config_hash:
-            _fail(f"study.name = {cfg.study.name!r} is the store of jobs {' '.join(other[1])!r} and {' '.join(job)!r}, "
-                  "which differ: allowed jobs with distinct study names (set study.name per job)")
+            _fail(f"study.name = {cfg.study.name!r} names one store for jobs {' '.join(other[1])!r} and "
+                  f"{' '.join(job)!r}, which are different configs: allowed a study.name per job")
 
 
 @hydra.main(version_base="1.3", config_path=f"pkg://{CONF_MODULE}", config_name="config")

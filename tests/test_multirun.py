@@ -41,9 +41,10 @@ def test_a_multirun_over_what_a_study_axis_sets_is_refused_with_the_axis_to_use(
     ("model.params.b=0.5,-1", ("model.params.b = -1", "allowed b >= 0")),
     ("model.params.bb=0.5,1.0", ("model.params.bb",)),
     ("study=quickstart,nosuch", ("study/nosuch", "allowed quickstart")),
+    ("study=quickstart,seed003_sdof_frequency study.name=mine", ("study.name = 'mine'", "allowed a study.name per job")),
 ])
 def test_a_multirun_with_a_bad_job_is_refused_with_one_line_before_any_job_runs(tmp_path, sweep, parts):
-    result = run_cli("-m", sweep, f"results_root={tmp_path / 'results'}")
+    result = run_cli("-m", *sweep.split(), f"results_root={tmp_path / 'results'}")
     assert_refused(result, *parts)
     assert not (tmp_path / "results").exists()
 

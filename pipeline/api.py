@@ -5,6 +5,7 @@
     from pipeline import api
 
     api.studies()                                   # the shipped studies
+    api.stores("quickstart", "~/gear-results")     # its stores, multirun jobs included
     ds = api.run("quickstart", {"model.params.b": 0.5, "study.axes.frequency.linspace": [0.5, 2, 200]},
                  results_root="~/gear-results")     # runs (or resumes) it, returns the dataset
     ds = api.open_study("quickstart", results_root="~/gear-results")
@@ -26,14 +27,22 @@ import xarray as xr
 from pipeline.config import ConfigError, store_path
 from pipeline.store import open_store
 
-__all__ = ["run", "load", "open_study", "store_of", "studies", "ConfigError"]
+__all__ = ["run", "load", "open_study", "store_of", "stores", "studies", "ConfigError"]
 
 
 def studies() -> list[str]:
     """The names of the shipped studies (``conf/study/*.yaml``)."""
-    from pipeline.cli import CONF_DIR
+    from pipeline.cli import shipped_studies
 
-    return sorted(p.stem for p in (CONF_DIR / "study").glob("*.yaml"))
+    return shipped_studies()
+
+
+def stores(study: str, results_root: str | Path = "results") -> dict[str, Path]:
+    """The stores of ``study`` under ``results_root`` by study name: its own and those of every
+    multirun job made from it (``<study>--<swept values>``)."""
+    from pipeline.multirun import multirun_stores
+
+    return {path.parent.name: path for path in multirun_stores(Path(results_root).expanduser(), study)}
 
 
 def _format(value: Any) -> str:

@@ -6,6 +6,7 @@ import xarray as xr
 from pipeline import api, executor
 from pipeline.config import ConfigError
 from pipeline.run import run_study
+from tests.conftest import ROOT
 from tests.test_pipeline import comparable
 
 # tests/conftest.py's TINY, as a notebook user would write it
@@ -61,8 +62,6 @@ def test_open_study_names_the_studies_a_root_holds(tmp_path):
 
 
 def test_the_shipped_studies_are_listed():
-    from pipeline.cli import CONF_DIR
-
     names = api.studies()
-    assert names == sorted(p.stem for p in (CONF_DIR / "study").glob("*.yaml"))
+    assert names == sorted(p.stem for p in (ROOT / "conf" / "study").glob("*.yaml"))
     assert {"quickstart", "seed002_periodic_orbits", "seed003_frequency_damping"} <= set(names)

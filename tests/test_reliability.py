@@ -64,7 +64,7 @@ def _copy_of_the_project(destination):
     for name in files:
         target = destination / name
         target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / name, target)
+        shutil.copy2(ROOT / name, target, follow_symlinks=False)  # pipeline/conf links to conf/
     return destination
 
 

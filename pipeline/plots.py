@@ -12,7 +12,8 @@ import io
 import itertools
 import textwrap
 import os
-from concurrent.futures import ThreadPoolExecutor
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -34,6 +35,8 @@ from pipeline.config import PlotConfig  # noqa: E402
 from pipeline.plan import StudyPlan  # noqa: E402
 from pipeline.store import done_mask  # noqa: E402
 
+#: threads reading a panel's chunks ahead (fewer in each of several drawing processes)
+_LOAD_THREADS = os.cpu_count() or 1
 # a single sample must stay visible: the density scale starts at mid-grey
 _DENSITY = ListedColormap(plt.get_cmap("Greys")(np.linspace(0.55, 1.0, 256)))
 
@@ -103,7 +106,7 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
     freq = ds[faxis.name].values.astype(float)
     edges_f = _frequency_edges(freq, plots.max_frequency_bins)
     rows, cols = _layout(len(panels), ds.sizes[dims[0]] if len(dims) > 1 else 1)
-    fig, axes = plt.subplots(rows, cols, figsize=(max(4.2 * cols, 6.0), 3.2 * rows + 0.4), squeeze=False, sharex=True)
+    fig, axes = plt.subplots(rows, cols, figsize=(max(4.2 * cols, 6.0), 3.2 * rows + 0.4), squeeze=False)
     f_bin = np.clip(np.searchsorted(edges_f, freq, side="right") - 1, 0, edges_f.size - 2)
     colours = MotionColours(ds, plan.solver.max_period)
     shown = set()
@@ -115,6 +118,7 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
         ax.tick_params(labelsize=7)
     for ax in axes.flat[len(panels):]:
         ax.set_visible(False)
+    _share_x(axes, edges_f)
     for ax in axes[-1]:
         ax.set_xlabel(_label(plan, faxis), fontsize=8)
     colours.legend(fig, shown)
@@ -128,9 +132,9 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
 
 def _bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, f_bin: np.ndarray, x_bins: int,
                        colours: "MotionColours", selection: dict, pooled: tuple[str, ...] = ()) -> set[int]:
-    """A 2-D histogram of one panel's samples (frequency x value); with motion types in the store
-    each frequency bin takes the colour of its points' (majority) motion type, the points of the
-    ``pooled`` axes included. Returns the colour codes drawn."""
+    """A 2-D histogram of one panel's samples (frequency x value), drawn as one image; with motion
+    types in the store each frequency bin takes the colour of its points' (majority) motion type,
+    the points of the ``pooled`` axes included. Returns the colour codes drawn."""
     lo, hi = np.inf, -np.inf
     for _, _, block in _chunk_blocks(panel, fdim):
         if np.isfinite(block).any():
@@ -149,7 +153,7 @@ def _bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, 
         hist += np.bincount(rows * x_bins + x_bin, minlength=hist.size)
     hist = hist.reshape(edges_f.size - 1, x_bins)
     if not colours.classified:
-        _density_image(ax, edges_f, edges_x, hist)
+        _image(ax, edges_f, edges_x, _density_rgba(hist))
         return set()
     codes = colours.codes(selection, order=(fdim, *pooled))
     codes = codes.reshape(codes.shape[0], -1)
@@ -158,12 +162,16 @@ def _bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, 
     n = len(colours.labels)
     votes = np.bincount(bins[valid] * n + codes[valid], minlength=(edges_f.size - 1) * n).reshape(-1, n)
     column = votes.argmax(axis=1)
+    rgba = np.zeros((*hist.shape, 4), dtype=np.uint8)
     drawn = set()
+    # each motion type its own density scale over its own bins, as separate layers would have
     for code in np.unique(column[votes.sum(axis=1) > 0]):
         layer = np.where((column == code)[:, None], hist, 0.0)
         if layer.any():
-            _density_image(ax, edges_f, edges_x, layer, colours.ramp(code))
+            rgba = np.where((layer > 0)[..., None], _density_rgba(layer, colours.ramp(code)), rgba)
             drawn.add(int(code))
+    if drawn:
+        _image(ax, edges_f, edges_x, rgba)
     return drawn
 
 
@@ -182,7 +190,7 @@ def _chunk_blocks(panel: xr.DataArray, dim: str):
     size = panel.encoding.get("preferred_chunks", {}).get(dim, panel.sizes[dim])
     bounds = list(range(0, panel.sizes[dim], size)) + [panel.sizes[dim]]
     spans = list(zip(bounds[:-1], bounds[1:]))
-    workers = os.cpu_count() or 1
+    workers = _LOAD_THREADS
     with ThreadPoolExecutor(workers) as pool:
         loads = [pool.submit(lambda a, b: panel.isel({dim: slice(a, b)}).values, a, b) for a, b in spans[:workers]]
         for i, (start, stop) in enumerate(spans):
@@ -193,15 +201,31 @@ def _chunk_blocks(panel: xr.DataArray, dim: str):
             yield int(start), int(stop), block
 
 
-def _density_image(ax, edges_f: np.ndarray, edges_x: np.ndarray, hist: np.ndarray, cmap=_DENSITY) -> None:
-    """Counts per (frequency, x) bin on a log scale, empty bins blank."""
-    masked = np.ma.masked_equal(hist.T, 0)
+def _density_rgba(hist: np.ndarray, cmap=_DENSITY) -> np.ndarray:
+    """Counts per (frequency, x) bin as colours on a log scale, empty bins transparent."""
     norm = LogNorm(vmin=1, vmax=max(hist.max(), 2))
+    return cmap(norm(np.ma.masked_equal(hist, 0)), bytes=True)
+
+
+def _image(ax, edges_f: np.ndarray, edges_x: np.ndarray, rgba: np.ndarray) -> None:
+    """One raster per panel (frequency bins across, x bins up), whatever the number of samples or
+    motion types in it."""
+    upright = rgba.transpose(1, 0, 2)
     if _uniform(edges_f):
-        ax.imshow(masked, origin="lower", aspect="auto", interpolation="nearest", cmap=cmap, norm=norm,
+        ax.imshow(upright, origin="lower", aspect="auto", interpolation="nearest",
                   extent=(edges_f[0], edges_f[-1], edges_x[0], edges_x[-1]))
     else:
-        ax.pcolormesh(edges_f, edges_x, masked, cmap=cmap, norm=norm, rasterized=True, shading="flat")
+        ax.pcolormesh(edges_f, edges_x, upright, rasterized=True, shading="flat")
+
+
+def _share_x(axes: np.ndarray, edges_f: np.ndarray) -> None:
+    """What ``sharex=True`` gives a grid of panels (one frequency range, tick labels on the bottom
+    row only) without linking the axes, whose every limit change then visits all the others: with
+    90 panels that linking was most of the drawing time."""
+    for ax in axes.flat:
+        ax.set_xlim(edges_f[0], edges_f[-1])
+    for ax in axes[:-1].flat:
+        ax.tick_params(labelbottom=False)
 
 
 def _frequency_edges(freq: np.ndarray, max_bins: int | None = None) -> np.ndarray:
@@ -465,7 +489,7 @@ def lyapunov_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
     edges_f = _frequency_edges(freq, plots.max_frequency_bins)
     f_bin = np.clip(np.searchsorted(edges_f, freq, side="right") - 1, 0, edges_f.size - 2)
     rows, cols = _layout(len(panels), ds.sizes[dims[0]] if len(dims) > 1 else 1)
-    fig, axes = plt.subplots(2 * rows, cols, figsize=(max(4.6 * cols, 7.0), 5.4 * rows + 0.6), squeeze=False, sharex=True,
+    fig, axes = plt.subplots(2 * rows, cols, figsize=(max(4.6 * cols, 7.0), 5.4 * rows + 0.6), squeeze=False,
                              gridspec_kw={"height_ratios": [3, 2] * rows})
     colours = MotionColours(ds, plan.solver.max_period)
     shown = set()
@@ -490,6 +514,7 @@ def lyapunov_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
     for j in range(len(panels), rows * cols):
         axes[2 * (j // cols), j % cols].set_visible(False)
         axes[2 * (j // cols) + 1, j % cols].set_visible(False)
+    _share_x(axes, edges_f)
     for ax in axes[-1]:
         ax.set_xlabel(_label(plan, faxis), fontsize=8)
     colours.legend(fig, shown)
@@ -663,18 +688,61 @@ def basins_outputs(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path
     return [_save(fig, out / "basins.png", dpi=150, tight=False), *write_table(out, "basins", header, rows)]
 
 
-def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig) -> list[Path]:
-    """Draw every figure the study's grid supports into ``<study dir>/figures``, then record them
-    in its manifest (so a drawing interrupted half-way is redrawn by the next run)."""
-    out = store.parent / "figures"
-    out.mkdir(exist_ok=True)
+#: what make_figures writes, in this order: each function's name and the arguments it takes
+_OUTPUTS = (("bifurcation_figure", "ds plan plots out"), ("period_map_figure", "ds plan plots out"),
+            ("series_figure", "ds plan out"), ("poincare_maps_figure", "ds plan out"), ("cycle_curves_figure", "plan out"),
+            ("lyapunov_figure", "ds plan plots out"), ("intensity_map_figure", "ds plan plots out"),
+            ("points_table", "ds plan out"), ("motion_summary", "ds plan plots out"),
+            ("basins_outputs", "ds plan plots out"))
+#: the outputs that read every Poincare sample: started first when drawn in parallel
+_READ_EVERY_SAMPLE = ("bifurcation_figure", "lyapunov_figure", "basins_outputs")
+#: Poincare samples (grid points x kept periods) from which the figures are drawn in parallel;
+#: below it a process's start-up (about 2 s to import matplotlib, xarray and zarr) is not repaid
+PARALLEL_FROM_SAMPLES = 2_000_000
+
+
+def _draw(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, names: list[str]) -> list[Path]:
+    """The outputs ``names`` (entries of _OUTPUTS) drawn from ``store``."""
+    made = []
     # chunks=None: plain lazy indexing, each read goes straight to zarr without a dask graph
     with xr.open_dataset(store, engine="zarr", chunks=None, cache=False) as ds:
-        made = [bifurcation_figure(ds, plan, plots, out), period_map_figure(ds, plan, plots, out),
-                series_figure(ds, plan, out), poincare_maps_figure(ds, plan, out), cycle_curves_figure(plan, out),
-                lyapunov_figure(ds, plan, plots, out), intensity_map_figure(ds, plan, plots, out),
-                *points_table(ds, plan, out), *motion_summary(ds, plan, plots, out),
-                *basins_outputs(ds, plan, plots, out)]
-    made = [p for p in made if p is not None]
+        arguments = {"ds": ds, "plan": plan, "plots": plots, "out": out}
+        for name in names:
+            takes = dict(_OUTPUTS)[name].split()
+            result = globals()[name](*(arguments[a] for a in takes))
+            made += [p for p in (result if isinstance(result, list) else [result]) if p is not None]
+    return made
+
+
+def _worker_start(load_threads: int) -> None:
+    global _LOAD_THREADS
+    _LOAD_THREADS = load_threads
+
+
+def figure_processes(plan: StudyPlan) -> int:
+    """How many processes draw the figures: one per core for a study with many samples, else one."""
+    cores = os.cpu_count() or 1
+    return cores if plan.grid.size * plan.solver.kept_periods >= PARALLEL_FROM_SAMPLES else 1
+
+
+def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig, processes: int | None = None) -> list[Path]:
+    """Draw every figure the study's grid supports into ``<study dir>/figures``, then record them
+    in its manifest (so a drawing interrupted half-way is redrawn by the next run). The figures are
+    independent files: with ``processes`` > 1 (default: :func:`figure_processes`) they are drawn
+    in that many fresh processes, the ones reading every sample first."""
+    out = store.parent / "figures"
+    out.mkdir(exist_ok=True)
+    names = [name for name, _ in _OUTPUTS]
+    processes = figure_processes(plan) if processes is None else processes
+    if processes > 1:
+        first = sorted(names, key=lambda name: name not in _READ_EVERY_SAMPLE)
+        # spawned, not forked: the caller may hold threads (Dask's, zarr's) that a fork would copy mid-state
+        with ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=_worker_start,
+                                 initargs=(max(1, (os.cpu_count() or 1) // processes),)) as pool:
+            drawn = {name: pool.submit(_draw, store, plan, plots, out, [name]) for name in first}
+            made = [p for name in names for p in drawn[name].result()]
+    else:
+        made = _draw(store, plan, plots, out, names)
     record_figures(out, plan.config_hash, done_mask(store), made)
     return made

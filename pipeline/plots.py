@@ -23,6 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 from matplotlib.colors import BoundaryNorm, LinearSegmentedColormap, ListedColormap, LogNorm  # noqa: E402
+from matplotlib.layout_engine import PlaceHolderLayoutEngine  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from gearmodels.classify import (CHAOTIC, DIVERGED, LONG_PERIODIC, MOTION_CODES, NOT_COMPUTED, PERIODIC,  # noqa: E402
@@ -178,6 +179,9 @@ def _bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, 
 def _save(fig, path: Path, dpi: int, tight: bool) -> Path:
     if tight:  # constrained-layout figures (with a shared colour bar) arrange themselves
         fig.tight_layout()
+    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
+        # what tight_layout leaves behind; savefig would draw the whole figure once more for it
+        fig.set_layout_engine(None)
     with replacing(path) as temporary:
         fig.savefig(temporary, dpi=dpi, format=path.suffix[1:])
     plt.close(fig)

@@ -13,6 +13,7 @@ import itertools
 import textwrap
 import os
 import multiprocessing
+from collections import deque
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
@@ -22,7 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
-from matplotlib.colors import BoundaryNorm, LinearSegmentedColormap, ListedColormap, LogNorm  # noqa: E402
+from matplotlib.colors import BoundaryNorm, LinearSegmentedColormap, ListedColormap  # noqa: E402
 from matplotlib.layout_engine import PlaceHolderLayoutEngine  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
@@ -114,7 +115,7 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
     for ax, index in zip(axes.flat, panels):
         shown |= _bifurcation_panel(ax, x.isel(dict(zip(dims, index))).transpose(faxis.name, "sample"), faxis.name,
                                     edges_f, f_bin, plots.x_bins, colours, dict(zip(dims, index)), pooled)
-        ax.set_title(_panel_title(ds, dims, index, plan), fontsize=8)
+        ax.set_title(_panel_title(ds, dims, index, plan), fontsize=8, y=_TITLE_Y)
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
     for ax in axes.flat[len(panels):]:
@@ -165,11 +166,11 @@ def _bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, 
     column = votes.argmax(axis=1)
     rgba = np.zeros((*hist.shape, 4), dtype=np.uint8)
     drawn = set()
-    # each motion type its own density scale over its own bins, as separate layers would have
+    # each motion type its own density scale over its own frequency bins
     for code in np.unique(column[votes.sum(axis=1) > 0]):
-        layer = np.where((column == code)[:, None], hist, 0.0)
-        if layer.any():
-            rgba = np.where((layer > 0)[..., None], _density_rgba(layer, colours.ramp(code)), rgba)
+        bins_of_code = column == code
+        if hist[bins_of_code].any():
+            rgba[bins_of_code] = _density_rgba(hist[bins_of_code], colours.ramp(code))
             drawn.add(int(code))
     if drawn:
         _image(ax, edges_f, edges_x, rgba)
@@ -206,9 +207,11 @@ def _chunk_blocks(panel: xr.DataArray, dim: str):
 
 
 def _density_rgba(hist: np.ndarray, cmap=_DENSITY) -> np.ndarray:
-    """Counts per (frequency, x) bin as colours on a log scale, empty bins transparent."""
-    norm = LogNorm(vmin=1, vmax=max(hist.max(), 2))
-    return cmap(norm(np.ma.masked_equal(hist, 0)), bytes=True)
+    """Counts per (frequency, x) bin as colours on a log scale from 1 to the largest count (LogNorm's,
+    without its masked arrays), empty bins transparent."""
+    rgba = cmap(np.log10(np.maximum(hist, 1)) / np.log10(max(hist.max(), 2)), bytes=True)
+    rgba[hist == 0] = 0
+    return rgba
 
 
 def _image(ax, edges_f: np.ndarray, edges_x: np.ndarray, rgba: np.ndarray) -> None:
@@ -220,6 +223,11 @@ def _image(ax, edges_f: np.ndarray, edges_x: np.ndarray, rgba: np.ndarray) -> No
                   extent=(edges_f[0], edges_f[-1], edges_x[0], edges_x[-1]))
     else:
         ax.pcolormesh(edges_f, edges_x, upright, rasterized=True, shading="flat")
+
+
+#: where a panel's title sits: just above the axes, as matplotlib places it when nothing is on top,
+#: given rather than found (finding it measures the panel's tick labels at every layout and draw)
+_TITLE_Y = 1.0
 
 
 def _share_x(axes: np.ndarray, edges_f: np.ndarray) -> None:
@@ -502,7 +510,7 @@ def lyapunov_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
         selection = dict(zip(dims, index))
         shown |= _bifurcation_panel(top, x.isel(selection).transpose(faxis.name, "sample"), faxis.name, edges_f,
                                     f_bin, plots.x_bins, colours, selection)
-        top.set_title(_panel_title(ds, dims, index, plan), fontsize=8)
+        top.set_title(_panel_title(ds, dims, index, plan), fontsize=8, y=_TITLE_Y)
         top.set_ylabel(f"Poincare {obs}", fontsize=8)
         largest = ds["lyapunov"].isel(selection).isel(exponent=0).values
         bottom.axhline(0.0, color="black", lw=0.5)
@@ -698,8 +706,8 @@ _OUTPUTS = (("bifurcation_figure", "ds plan plots out"), ("period_map_figure", "
             ("lyapunov_figure", "ds plan plots out"), ("intensity_map_figure", "ds plan plots out"),
             ("points_table", "ds plan out"), ("motion_summary", "ds plan plots out"),
             ("basins_outputs", "ds plan plots out"))
-#: the outputs that read every Poincare sample: started first when drawn in parallel
-_READ_EVERY_SAMPLE = ("bifurcation_figure", "lyapunov_figure", "basins_outputs")
+#: the outputs that read every Poincare sample, largest first: started first when drawn in parallel
+_READ_EVERY_SAMPLE = ("lyapunov_figure", "bifurcation_figure", "basins_outputs")
 #: Poincare samples (grid points x kept periods) from which the figures are drawn in parallel;
 #: below it a process's start-up (about 2 s to import matplotlib, xarray and zarr) is not repaid
 PARALLEL_FROM_SAMPLES = 2_000_000
@@ -729,23 +737,39 @@ def figure_processes(plan: StudyPlan) -> int:
     return cores if plan.grid.size * plan.solver.kept_periods >= PARALLEL_FROM_SAMPLES else 1
 
 
+def _draw_in_parallel(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, names: list[str],
+                      processes: int) -> dict[str, list[Path]]:
+    """The outputs ``names`` drawn by ``processes`` processes, this one included: it takes the
+    largest output itself while the others start (importing matplotlib, xarray and zarr takes them
+    about 2 s), then, like them, the next one not started."""
+    queue = deque(sorted(names, key=lambda name: (_READ_EVERY_SAMPLE + (name,)).index(name)))
+    made, running = {}, {}
+    # spawned, not forked: the caller may hold threads (Dask's, zarr's) that a fork would copy mid-state
+    with ProcessPoolExecutor(processes - 1, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_start,
+                             initargs=(max(1, (os.cpu_count() or 1) // processes),)) as pool:
+        own = queue.popleft()
+        while own is not None:
+            while queue and sum(not f.done() for f in running.values()) < processes - 1:
+                name = queue.popleft()
+                running[name] = pool.submit(_draw, store, plan, plots, out, [name])
+            made[own] = _draw(store, plan, plots, out, [own])
+            own = queue.popleft() if queue else None
+        made.update({name: future.result() for name, future in running.items()})
+    return made
+
+
 def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig, processes: int | None = None) -> list[Path]:
     """Draw every figure the study's grid supports into ``<study dir>/figures``, then record them
     in its manifest (so a drawing interrupted half-way is redrawn by the next run). The figures are
-    independent files: with ``processes`` > 1 (default: :func:`figure_processes`) they are drawn
-    in that many fresh processes, the ones reading every sample first."""
+    independent files: with ``processes`` > 1 (default: :func:`figure_processes`) that many
+    processes draw them."""
     out = store.parent / "figures"
     out.mkdir(exist_ok=True)
     names = [name for name, _ in _OUTPUTS]
     processes = figure_processes(plan) if processes is None else processes
     if processes > 1:
-        first = sorted(names, key=lambda name: name not in _READ_EVERY_SAMPLE)
-        # spawned, not forked: the caller may hold threads (Dask's, zarr's) that a fork would copy mid-state
-        with ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=_worker_start,
-                                 initargs=(max(1, (os.cpu_count() or 1) // processes),)) as pool:
-            drawn = {name: pool.submit(_draw, store, plan, plots, out, [name]) for name in first}
-            made = [p for name in names for p in drawn[name].result()]
+        drawn = _draw_in_parallel(store, plan, plots, out, names, processes)
+        made = [p for name in names for p in drawn[name]]
     else:
         made = _draw(store, plan, plots, out, names)
     record_figures(out, plan.config_hash, done_mask(store), made)

@@ -1,8 +1,9 @@
 """Post-processing: figures drawn from the store, streamed so their cost does not grow with it.
 
 Bifurcation diagrams are 2-D histograms of the Poincare samples (frequency bin x displacement bin),
-accumulated block by block over the frequency axis and drawn as a raster image; period maps read
-one panel of the (small, integer) ``period`` variable at a time.
+accumulated block by block over the frequency axis and drawn as one raster image per panel; period
+maps read one panel of the (small, integer) ``period`` variable at a time. The figures and tables are
+independent files: a study with many samples has them drawn by one process per core.
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """Post-processing: figures drawn from the store, streamed so their cost does not grow with it.
 
 Bifurcation diagrams are 2-D histograms of the Poincare samples (frequency bin x displacement bin),
-accumulated block by block over the frequency axis and drawn as a raster image; period maps read
-one panel of the (small, integer) ``period`` variable at a time.
+accumulated block by block over the frequency axis and drawn as one raster image per panel; period
+maps read one panel of the (small, integer) ``period`` variable at a time. The figures and tables are
+independent files: a study with many samples has them drawn by one process per core.
 """
 
 from __future__ import annotations
@@ -12,7 +13,9 @@ import io
 import itertools
 import textwrap
 import os
-from concurrent.futures import ThreadPoolExecutor
+import multiprocessing
+from collections import deque
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -21,7 +24,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
-from matplotlib.colors import BoundaryNorm, LinearSegmentedColormap, ListedColormap, LogNorm  # noqa: E402
+from matplotlib.colors import BoundaryNorm, LinearSegmentedColormap, ListedColormap  # noqa: E402
+from matplotlib.layout_engine import PlaceHolderLayoutEngine  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from gearmodels.classify import (CHAOTIC, DIVERGED, LONG_PERIODIC, MOTION_CODES, NOT_COMPUTED, PERIODIC,  # noqa: E402
@@ -34,6 +38,8 @@ from pipeline.config import PlotConfig  # noqa: E402
 from pipeline.plan import StudyPlan  # noqa: E402
 from pipeline.store import done_mask  # noqa: E402
 
+#: threads reading a panel's chunks ahead (fewer in each of several drawing processes)
+_LOAD_THREADS = os.cpu_count() or 1
 # a single sample must stay visible: the density scale starts at mid-grey
 _DENSITY = ListedColormap(plt.get_cmap("Greys")(np.linspace(0.55, 1.0, 256)))
 
@@ -103,18 +109,19 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
     freq = ds[faxis.name].values.astype(float)
     edges_f = _frequency_edges(freq, plots.max_frequency_bins)
     rows, cols = _layout(len(panels), ds.sizes[dims[0]] if len(dims) > 1 else 1)
-    fig, axes = plt.subplots(rows, cols, figsize=(max(4.2 * cols, 6.0), 3.2 * rows + 0.4), squeeze=False, sharex=True)
+    fig, axes = plt.subplots(rows, cols, figsize=(max(4.2 * cols, 6.0), 3.2 * rows + 0.4), squeeze=False)
     f_bin = np.clip(np.searchsorted(edges_f, freq, side="right") - 1, 0, edges_f.size - 2)
     colours = MotionColours(ds, plan.solver.max_period)
     shown = set()
     for ax, index in zip(axes.flat, panels):
         shown |= _bifurcation_panel(ax, x.isel(dict(zip(dims, index))).transpose(faxis.name, "sample"), faxis.name,
                                     edges_f, f_bin, plots.x_bins, colours, dict(zip(dims, index)), pooled)
-        ax.set_title(_panel_title(ds, dims, index, plan), fontsize=8)
+        ax.set_title(_panel_title(ds, dims, index, plan), fontsize=8, y=_TITLE_Y)
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
     for ax in axes.flat[len(panels):]:
         ax.set_visible(False)
+    _share_x(axes, edges_f)
     for ax in axes[-1]:
         ax.set_xlabel(_label(plan, faxis), fontsize=8)
     colours.legend(fig, shown)
@@ -128,9 +135,9 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
 
 def _bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, f_bin: np.ndarray, x_bins: int,
                        colours: "MotionColours", selection: dict, pooled: tuple[str, ...] = ()) -> set[int]:
-    """A 2-D histogram of one panel's samples (frequency x value); with motion types in the store
-    each frequency bin takes the colour of its points' (majority) motion type, the points of the
-    ``pooled`` axes included. Returns the colour codes drawn."""
+    """A 2-D histogram of one panel's samples (frequency x value), drawn as one image; with motion
+    types in the store each frequency bin takes the colour of its points' (majority) motion type,
+    the points of the ``pooled`` axes included. Returns the colour codes drawn."""
     lo, hi = np.inf, -np.inf
     for _, _, block in _chunk_blocks(panel, fdim):
         if np.isfinite(block).any():
@@ -149,7 +156,7 @@ def _bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, 
         hist += np.bincount(rows * x_bins + x_bin, minlength=hist.size)
     hist = hist.reshape(edges_f.size - 1, x_bins)
     if not colours.classified:
-        _density_image(ax, edges_f, edges_x, hist)
+        _image(ax, edges_f, edges_x, _density_rgba(hist))
         return set()
     codes = colours.codes(selection, order=(fdim, *pooled))
     codes = codes.reshape(codes.shape[0], -1)
@@ -158,18 +165,25 @@ def _bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, 
     n = len(colours.labels)
     votes = np.bincount(bins[valid] * n + codes[valid], minlength=(edges_f.size - 1) * n).reshape(-1, n)
     column = votes.argmax(axis=1)
+    rgba = np.zeros((*hist.shape, 4), dtype=np.uint8)
     drawn = set()
+    # each motion type its own density scale over its own frequency bins
     for code in np.unique(column[votes.sum(axis=1) > 0]):
-        layer = np.where((column == code)[:, None], hist, 0.0)
-        if layer.any():
-            _density_image(ax, edges_f, edges_x, layer, colours.ramp(code))
+        bins_of_code = column == code
+        if hist[bins_of_code].any():
+            rgba[bins_of_code] = _density_rgba(hist[bins_of_code], colours.ramp(code))
             drawn.add(int(code))
+    if drawn:
+        _image(ax, edges_f, edges_x, rgba)
     return drawn
 
 
 def _save(fig, path: Path, dpi: int, tight: bool) -> Path:
     if tight:  # constrained-layout figures (with a shared colour bar) arrange themselves
         fig.tight_layout()
+    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
+        # what tight_layout leaves behind; savefig would draw the whole figure once more for it
+        fig.set_layout_engine(None)
     with replacing(path) as temporary:
         fig.savefig(temporary, dpi=dpi, format=path.suffix[1:])
     plt.close(fig)
@@ -182,7 +196,7 @@ def _chunk_blocks(panel: xr.DataArray, dim: str):
     size = panel.encoding.get("preferred_chunks", {}).get(dim, panel.sizes[dim])
     bounds = list(range(0, panel.sizes[dim], size)) + [panel.sizes[dim]]
     spans = list(zip(bounds[:-1], bounds[1:]))
-    workers = os.cpu_count() or 1
+    workers = _LOAD_THREADS
     with ThreadPoolExecutor(workers) as pool:
         loads = [pool.submit(lambda a, b: panel.isel({dim: slice(a, b)}).values, a, b) for a, b in spans[:workers]]
         for i, (start, stop) in enumerate(spans):
@@ -193,15 +207,38 @@ def _chunk_blocks(panel: xr.DataArray, dim: str):
             yield int(start), int(stop), block
 
 
-def _density_image(ax, edges_f: np.ndarray, edges_x: np.ndarray, hist: np.ndarray, cmap=_DENSITY) -> None:
-    """Counts per (frequency, x) bin on a log scale, empty bins blank."""
-    masked = np.ma.masked_equal(hist.T, 0)
-    norm = LogNorm(vmin=1, vmax=max(hist.max(), 2))
+def _density_rgba(hist: np.ndarray, cmap=_DENSITY) -> np.ndarray:
+    """Counts per (frequency, x) bin as colours on a log scale from 1 to the largest count (LogNorm's,
+    without its masked arrays), empty bins transparent."""
+    rgba = cmap(np.log10(np.maximum(hist, 1)) / np.log10(max(hist.max(), 2)), bytes=True)
+    rgba[hist == 0] = 0
+    return rgba
+
+
+def _image(ax, edges_f: np.ndarray, edges_x: np.ndarray, rgba: np.ndarray) -> None:
+    """One raster per panel (frequency bins across, x bins up), whatever the number of samples or
+    motion types in it."""
+    upright = rgba.transpose(1, 0, 2)
     if _uniform(edges_f):
-        ax.imshow(masked, origin="lower", aspect="auto", interpolation="nearest", cmap=cmap, norm=norm,
+        ax.imshow(upright, origin="lower", aspect="auto", interpolation="nearest",
                   extent=(edges_f[0], edges_f[-1], edges_x[0], edges_x[-1]))
     else:
-        ax.pcolormesh(edges_f, edges_x, masked, cmap=cmap, norm=norm, rasterized=True, shading="flat")
+        ax.pcolormesh(edges_f, edges_x, upright, rasterized=True, shading="flat")
+
+
+#: where a panel's title sits: just above the axes, as matplotlib places it when nothing is on top,
+#: given rather than found (finding it measures the panel's tick labels at every layout and draw)
+_TITLE_Y = 1.0
+
+
+def _share_x(axes: np.ndarray, edges_f: np.ndarray) -> None:
+    """What ``sharex=True`` gives a grid of panels (one frequency range, tick labels on the bottom
+    row only) without linking the axes, whose every limit change then visits all the others: with
+    90 panels that linking was most of the drawing time."""
+    for ax in axes.flat:
+        ax.set_xlim(edges_f[0], edges_f[-1])
+    for ax in axes[:-1].flat:
+        ax.tick_params(labelbottom=False)
 
 
 def _frequency_edges(freq: np.ndarray, max_bins: int | None = None) -> np.ndarray:
@@ -465,7 +502,7 @@ def lyapunov_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
     edges_f = _frequency_edges(freq, plots.max_frequency_bins)
     f_bin = np.clip(np.searchsorted(edges_f, freq, side="right") - 1, 0, edges_f.size - 2)
     rows, cols = _layout(len(panels), ds.sizes[dims[0]] if len(dims) > 1 else 1)
-    fig, axes = plt.subplots(2 * rows, cols, figsize=(max(4.6 * cols, 7.0), 5.4 * rows + 0.6), squeeze=False, sharex=True,
+    fig, axes = plt.subplots(2 * rows, cols, figsize=(max(4.6 * cols, 7.0), 5.4 * rows + 0.6), squeeze=False,
                              gridspec_kw={"height_ratios": [3, 2] * rows})
     colours = MotionColours(ds, plan.solver.max_period)
     shown = set()
@@ -474,7 +511,7 @@ def lyapunov_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
         selection = dict(zip(dims, index))
         shown |= _bifurcation_panel(top, x.isel(selection).transpose(faxis.name, "sample"), faxis.name, edges_f,
                                     f_bin, plots.x_bins, colours, selection)
-        top.set_title(_panel_title(ds, dims, index, plan), fontsize=8)
+        top.set_title(_panel_title(ds, dims, index, plan), fontsize=8, y=_TITLE_Y)
         top.set_ylabel(f"Poincare {obs}", fontsize=8)
         largest = ds["lyapunov"].isel(selection).isel(exponent=0).values
         bottom.axhline(0.0, color="black", lw=0.5)
@@ -490,6 +527,7 @@ def lyapunov_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
     for j in range(len(panels), rows * cols):
         axes[2 * (j // cols), j % cols].set_visible(False)
         axes[2 * (j // cols) + 1, j % cols].set_visible(False)
+    _share_x(axes, edges_f)
     for ax in axes[-1]:
         ax.set_xlabel(_label(plan, faxis), fontsize=8)
     colours.legend(fig, shown)
@@ -663,18 +701,77 @@ def basins_outputs(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path
     return [_save(fig, out / "basins.png", dpi=150, tight=False), *write_table(out, "basins", header, rows)]
 
 
-def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig) -> list[Path]:
-    """Draw every figure the study's grid supports into ``<study dir>/figures``, then record them
-    in its manifest (so a drawing interrupted half-way is redrawn by the next run)."""
-    out = store.parent / "figures"
-    out.mkdir(exist_ok=True)
+#: what make_figures writes, in this order: each function's name and the arguments it takes
+_OUTPUTS = (("bifurcation_figure", "ds plan plots out"), ("period_map_figure", "ds plan plots out"),
+            ("series_figure", "ds plan out"), ("poincare_maps_figure", "ds plan out"), ("cycle_curves_figure", "plan out"),
+            ("lyapunov_figure", "ds plan plots out"), ("intensity_map_figure", "ds plan plots out"),
+            ("points_table", "ds plan out"), ("motion_summary", "ds plan plots out"),
+            ("basins_outputs", "ds plan plots out"))
+#: the outputs that read every Poincare sample, largest first: started first when drawn in parallel
+_READ_EVERY_SAMPLE = ("lyapunov_figure", "bifurcation_figure", "basins_outputs")
+#: Poincare samples (grid points x kept periods) from which the figures are drawn in parallel;
+#: below it a process's start-up (about 2 s to import matplotlib, xarray and zarr) is not repaid
+PARALLEL_FROM_SAMPLES = 2_000_000
+
+
+def _draw(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, names: list[str]) -> list[Path]:
+    """The outputs ``names`` (entries of _OUTPUTS) drawn from ``store``."""
+    made = []
     # chunks=None: plain lazy indexing, each read goes straight to zarr without a dask graph
     with xr.open_dataset(store, engine="zarr", chunks=None, cache=False) as ds:
-        made = [bifurcation_figure(ds, plan, plots, out), period_map_figure(ds, plan, plots, out),
-                series_figure(ds, plan, out), poincare_maps_figure(ds, plan, out), cycle_curves_figure(plan, out),
-                lyapunov_figure(ds, plan, plots, out), intensity_map_figure(ds, plan, plots, out),
-                *points_table(ds, plan, out), *motion_summary(ds, plan, plots, out),
-                *basins_outputs(ds, plan, plots, out)]
-    made = [p for p in made if p is not None]
+        arguments = {"ds": ds, "plan": plan, "plots": plots, "out": out}
+        for name in names:
+            takes = dict(_OUTPUTS)[name].split()
+            result = globals()[name](*(arguments[a] for a in takes))
+            made += [p for p in (result if isinstance(result, list) else [result]) if p is not None]
+    return made
+
+
+def _worker_start(load_threads: int) -> None:
+    global _LOAD_THREADS
+    _LOAD_THREADS = load_threads
+
+
+def figure_processes(plan: StudyPlan) -> int:
+    """How many processes draw the figures: one per core for a study with many samples, else one."""
+    cores = os.cpu_count() or 1
+    return cores if plan.grid.size * plan.solver.kept_periods >= PARALLEL_FROM_SAMPLES else 1
+
+
+def _draw_in_parallel(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, names: list[str],
+                      processes: int) -> dict[str, list[Path]]:
+    """The outputs ``names`` drawn by ``processes`` processes, this one included: it takes the
+    largest output itself while the others start (importing matplotlib, xarray and zarr takes them
+    about 2 s), then, like them, the next one not started."""
+    queue = deque(sorted(names, key=lambda name: (_READ_EVERY_SAMPLE + (name,)).index(name)))
+    made, running = {}, {}
+    # spawned, not forked: the caller may hold threads (Dask's, zarr's) that a fork would copy mid-state
+    with ProcessPoolExecutor(processes - 1, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_start,
+                             initargs=(max(1, (os.cpu_count() or 1) // processes),)) as pool:
+        own = queue.popleft()
+        while own is not None:
+            while queue and sum(not f.done() for f in running.values()) < processes - 1:
+                name = queue.popleft()
+                running[name] = pool.submit(_draw, store, plan, plots, out, [name])
+            made[own] = _draw(store, plan, plots, out, [own])
+            own = queue.popleft() if queue else None
+        made.update({name: future.result() for name, future in running.items()})
+    return made
+
+
+def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig, processes: int | None = None) -> list[Path]:
+    """Draw every figure the study's grid supports into ``<study dir>/figures``, then record them
+    in its manifest (so a drawing interrupted half-way is redrawn by the next run). The figures are
+    independent files: with ``processes`` > 1 (default: :func:`figure_processes`) that many
+    processes draw them."""
+    out = store.parent / "figures"
+    out.mkdir(exist_ok=True)
+    names = [name for name, _ in _OUTPUTS]
+    processes = figure_processes(plan) if processes is None else processes
+    if processes > 1:
+        drawn = _draw_in_parallel(store, plan, plots, out, names, processes)
+        made = [p for name in names for p in drawn[name]]
+    else:
+        made = _draw(store, plan, plots, out, names)
     record_figures(out, plan.config_hash, done_mask(store), made)
     return made

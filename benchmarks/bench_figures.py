@@ -50,7 +50,7 @@ def main() -> None:
           f"({plan.grid.size * plan.solver.kept_periods:,} Poincare samples); "
           f"make_figures' own choice: {plots.figure_processes(plan)} process(es)")
 
-    for name, _ in plots._OUTPUTS:
+    for name in plots._OUTPUTS:
         start = time.perf_counter()
         made = plots._draw(path, plan, cfg.study.plots, out, [name])
         if made:

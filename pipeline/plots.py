@@ -701,12 +701,20 @@ def basins_outputs(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path
     return [_save(fig, out / "basins.png", dpi=150, tight=False), *write_table(out, "basins", header, rows)]
 
 
-#: what make_figures writes, in this order: each function's name and the arguments it takes
-_OUTPUTS = (("bifurcation_figure", "ds plan plots out"), ("period_map_figure", "ds plan plots out"),
-            ("series_figure", "ds plan out"), ("poincare_maps_figure", "ds plan out"), ("cycle_curves_figure", "plan out"),
-            ("lyapunov_figure", "ds plan plots out"), ("intensity_map_figure", "ds plan plots out"),
-            ("points_table", "ds plan out"), ("motion_summary", "ds plan plots out"),
-            ("basins_outputs", "ds plan plots out"))
+#: what make_figures writes, in this order, each called as (store dataset, plan, plot config, figures
+#: directory); the names are looked up when called, so a test may replace one
+_OUTPUTS = {
+    "bifurcation_figure": lambda ds, plan, plots, out: bifurcation_figure(ds, plan, plots, out),
+    "period_map_figure": lambda ds, plan, plots, out: period_map_figure(ds, plan, plots, out),
+    "series_figure": lambda ds, plan, plots, out: series_figure(ds, plan, out),
+    "poincare_maps_figure": lambda ds, plan, plots, out: poincare_maps_figure(ds, plan, out),
+    "cycle_curves_figure": lambda ds, plan, plots, out: cycle_curves_figure(plan, out),
+    "lyapunov_figure": lambda ds, plan, plots, out: lyapunov_figure(ds, plan, plots, out),
+    "intensity_map_figure": lambda ds, plan, plots, out: intensity_map_figure(ds, plan, plots, out),
+    "points_table": lambda ds, plan, plots, out: points_table(ds, plan, out),
+    "motion_summary": lambda ds, plan, plots, out: motion_summary(ds, plan, plots, out),
+    "basins_outputs": lambda ds, plan, plots, out: basins_outputs(ds, plan, plots, out),
+}
 #: the outputs that read every Poincare sample, largest first: started first when drawn in parallel
 _READ_EVERY_SAMPLE = ("lyapunov_figure", "bifurcation_figure", "basins_outputs")
 #: Poincare samples (grid points x kept periods) from which the figures are drawn in parallel;
@@ -719,10 +727,8 @@ def _draw(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, names: lis
     made = []
     # chunks=None: plain lazy indexing, each read goes straight to zarr without a dask graph
     with xr.open_dataset(store, engine="zarr", chunks=None, cache=False) as ds:
-        arguments = {"ds": ds, "plan": plan, "plots": plots, "out": out}
         for name in names:
-            takes = dict(_OUTPUTS)[name].split()
-            result = globals()[name](*(arguments[a] for a in takes))
+            result = _OUTPUTS[name](ds, plan, plots, out)
             made += [p for p in (result if isinstance(result, list) else [result]) if p is not None]
     return made
 
@@ -766,7 +772,7 @@ def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig, processes: int
     processes draw them."""
     out = store.parent / "figures"
     out.mkdir(exist_ok=True)
-    names = [name for name, _ in _OUTPUTS]
+    names = list(_OUTPUTS)
     processes = figure_processes(plan) if processes is None else processes
     if processes > 1:
         drawn = _draw_in_parallel(store, plan, plots, out, names, processes)

@@ -181,7 +181,6 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_i
                 else:
                     outcomes.append(outcome)
                 bar.update(1)
-                lock.check()
     elapsed = time.perf_counter() - start
     computed = [o for o in outcomes if not o.already_done]
     log.info("computed %d chunks in %.1f s (%d already done); summed over tasks: integration %.1f s, store writes "
@@ -200,9 +199,10 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_i
 
 
 def _completed(tasks, watch: "ClusterWatch", submit_more):
-    """The futures of ``tasks`` as they complete, topped up by ``submit_more`` and checking the
-    cluster's health while waiting."""
+    """The futures of ``tasks`` as they complete, topped up by ``submit_more``, with the lock and
+    the cluster checked before every batch."""
     while True:
+        watch.check()
         submit_more()
         if tasks.is_empty():
             return
@@ -210,12 +210,11 @@ def _completed(tasks, watch: "ClusterWatch", submit_more):
         if batch:
             yield from batch
         else:
-            watch.check()
             time.sleep(0.1)
 
 
 class ClusterWatch:
-    """Fails the run while it waits when the store's lock is no longer ours, or when the cluster
+    """Fails the run when the store's lock is no longer ours, or when the cluster
     cannot make progress: no worker for ``executor.worker_timeout`` seconds, or the scheduler
     unreachable as long."""
 

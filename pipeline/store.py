@@ -274,8 +274,7 @@ def create_or_open(path: Path, plan: StudyPlan) -> StudyPlan:
                 f"store {path} was made from a different config (hash {str(attrs.get('config_hash'))[:12]}, "
                 f"this run {plan.config_hash[:12]}): allowed the same model, grid and solver settings, "
                 "or another study.name / results_root")
-        chunk_shape = _open(path)[BOOKKEEPING].attrs["chunk_shape"]
-        return replace(plan, grid=replace(plan.grid, chunk_shape=tuple(chunk_shape)))
+        return with_store_chunking(plan, _open(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     template = build_template(plan)
     staging = path.with_name(path.name + ".creating")
@@ -312,7 +311,10 @@ def _create_code_record(book, n_chunks: int, fingerprints: list[dict]) -> None:
 def code_records(path: Path) -> tuple[list[dict], np.ndarray | None]:
     """The fingerprints a store's chunks were computed with and, per chunk, the index of its own
     (None for a store written before fingerprints were recorded)."""
-    book = _open(path)[BOOKKEEPING]
+    return _code_records(_open(path)[BOOKKEEPING])
+
+
+def _code_records(book) -> tuple[list[dict], np.ndarray | None]:
     if "code" not in book:
         return [], None
     return list(book.attrs["code_fingerprints"]), np.asarray(book["code"][:])
@@ -321,11 +323,12 @@ def code_records(path: Path) -> tuple[list[dict], np.ndarray | None]:
 def code_index_for_run(path: Path, current: dict, allow_change: bool) -> int:
     """The index under which this run records its code, refusing to resume a store whose done
     chunks another code computed unless ``allow_change`` (then the mix is recorded per chunk)."""
-    fingerprints, per_chunk = code_records(path)
+    book = _open(path)[BOOKKEEPING]
+    fingerprints, per_chunk = _code_records(book)
     known = [f["fingerprint"] for f in fingerprints]
     if current["fingerprint"] in known:
         return known.index(current["fingerprint"])
-    done = done_mask(path)
+    done = np.asarray(book["done"][:], dtype=bool)
     if done.any() and not allow_change:
         if per_chunk is None:
             what = "an earlier version of the code that recorded no fingerprint"
@@ -336,12 +339,16 @@ def code_index_for_run(path: Path, current: dict, allow_change: bool) -> int:
         raise ConfigError(f"store {path} holds {int(done.sum())} chunk(s) computed by {what}: resuming would mix "
                           "results of two codes; allowed another study.name or results_root for a new store, or "
                           "resume_with_changed_code=true to mix them knowingly (recorded per chunk)")
-    book = _open(path)[BOOKKEEPING]
     if per_chunk is None:
         _create_code_record(book, done.size, [current])
         return 0
     book.attrs["code_fingerprints"] = fingerprints + [current]
     return len(fingerprints)
+
+
+def with_store_chunking(plan: StudyPlan, group: zarr.Group) -> StudyPlan:
+    """The plan with the store's own chunking, which may differ from this config's chunk_points."""
+    return replace(plan, grid=replace(plan.grid, chunk_shape=tuple(group[BOOKKEEPING].attrs["chunk_shape"])))
 
 
 def _open(path: Path):
@@ -378,9 +385,14 @@ def chunk_selection(array: zarr.Array, index: tuple[int, ...]) -> tuple[slice, .
                  for i, c, n in zip(index, array.metadata.chunk_grid.chunk_shape, array.shape))
 
 
+def chunk_file(path: Path, name: str, array: zarr.Array, index: tuple[int, ...]) -> Path:
+    """The file of zarr chunk ``index`` of the array ``name`` of the store at ``path``."""
+    return path / name / array.metadata.encode_chunk_key(index)
+
+
 def chunk_files(path: Path, array: zarr.Array, name: str, region: tuple[slice, ...]) -> list[Path]:
     """The files of every zarr chunk of ``array`` that a grid region (chunk-aligned) covers."""
-    return [path / name / array.metadata.encode_chunk_key(index) for index in chunk_indices(array, region)]
+    return [chunk_file(path, name, array, index) for index in chunk_indices(array, region)]
 
 
 def unmark_done(path: Path, chunk_ids: list[int]) -> None:

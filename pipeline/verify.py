@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import logging
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
@@ -25,7 +25,7 @@ import zarr
 from zarr.codecs import Crc32cCodec
 
 from pipeline.plan import StudyPlan
-from pipeline.store import BOOKKEEPING, build_template, chunk_indices, chunk_selection
+from pipeline.store import BOOKKEEPING, build_template, chunk_file, chunk_indices, chunk_selection, with_store_chunking
 
 log = logging.getLogger("pipeline")
 GRIDDED = ("poincare", "x_max", "x_min", "period", "status", "local_maxima", "lyapunov", "lyapunov_per_period",
@@ -118,28 +118,19 @@ def chunk_owners(group: zarr.Group, plan: StudyPlan, gridded: list[str]) -> list
     return owned
 
 
-def _store_plan(group: zarr.Group, plan: StudyPlan) -> StudyPlan:
-    """The plan with the store's own chunking, which may differ from this config's chunk_points."""
-    return replace(plan, grid=replace(plan.grid, chunk_shape=tuple(group[BOOKKEEPING].attrs["chunk_shape"])))
-
-
 def _gridded(group: zarr.Group) -> list[str]:
     return [name for name in GRIDDED if name in group]
-
-
-def _file(path: Path, name: str, array: zarr.Array, index: tuple) -> Path:
-    return path / name / array.metadata.encode_chunk_key(index)
 
 
 def missing_in_done(path: Path, plan: StudyPlan) -> list[int]:
     """Done chunks one of whose files is missing: a cheap check (file existence only, no decoding)
     that every run makes, so such chunks are computed again."""
     group = zarr.open_group(str(path), mode="r")
-    plan = _store_plan(group, plan)
+    plan = with_store_chunking(plan, group)
     done = np.asarray(group[BOOKKEEPING]["done"][:], dtype=bool)
     owned = chunk_owners(group, plan, _gridded(group))
     return [cid for cid in np.flatnonzero(done).tolist()
-            if not all(_file(path, name, group[name], index).is_file() for name, index in owned[cid])]
+            if not all(chunk_file(path, name, group[name], index).is_file() for name, index in owned[cid])]
 
 
 def _decode(array: zarr.Array, index: tuple) -> np.ndarray:
@@ -167,18 +158,20 @@ def _check_metadata(path: Path, report: Report) -> None:
             report.missing_metadata.append(name)
 
 
+def _decoded(array: zarr.Array, name: str, index: tuple, chunk: int | None, report: Report) -> np.ndarray | None:
+    """The values of one zarr chunk, or None when it does not decode (recorded as damage of grid
+    chunk ``chunk``)."""
+    try:
+        return _decode(array, index)
+    except Exception as exc:  # any codec's failure is damage of this one chunk
+        report.bad_chunks.append(BadChunk(name, array.metadata.encode_chunk_key(index), chunk, _reason(exc)))
+        return None
+
+
 def _decode_all(group: zarr.Group, name: str, report: Report, chunk_of=lambda index: None) -> bool:
     """Decode every chunk of one array; False when any is damaged."""
     array = group[name]
-    intact = True
-    for index in chunk_indices(array):
-        try:
-            _decode(array, index)
-        except Exception as exc:  # any codec's failure is damage of this one chunk
-            report.bad_chunks.append(BadChunk(name, array.metadata.encode_chunk_key(index), chunk_of(index),
-                                              _reason(exc)))
-            intact = False
-    return intact
+    return all([_decoded(array, name, index, chunk_of(index), report) is not None for index in chunk_indices(array)])
 
 
 def _check_coordinates(group: zarr.Group, plan: StudyPlan, names: list[str], report: Report) -> None:
@@ -197,14 +190,13 @@ def _check_coordinates(group: zarr.Group, plan: StudyPlan, names: list[str], rep
 
 def _read_done(group: zarr.Group, report: Report) -> np.ndarray:
     """The done record, chunk by chunk: a damaged mark counts as not done (and is reported)."""
-    array = group[BOOKKEEPING]["done"]
+    name = f"{BOOKKEEPING}/done"
+    array = group[name]
     done = np.zeros(array.shape, dtype=bool)
     for index in chunk_indices(array):
-        try:
-            done[chunk_selection(array, index)] = _decode(array, index)
-        except Exception as exc:  # a damaged mark: that chunk is recomputed
-            report.bad_chunks.append(BadChunk(f"{BOOKKEEPING}/done", array.metadata.encode_chunk_key(index),
-                                              index[0], _reason(exc)))
+        values = _decoded(array, name, index, index[0], report)
+        if values is not None:
+            done[chunk_selection(array, index)] = values
     return done
 
 
@@ -220,7 +212,7 @@ def verify_store(path: Path, plan: StudyPlan) -> Report:
     report.done = int(done.sum())
     if not report.config_hash_matches:
         return report  # another grid: its chunks cannot be checked against this config's
-    plan = _store_plan(group, plan)
+    plan = with_store_chunking(plan, group)
     report.checksummed = all(any(isinstance(c, Crc32cCodec) for c in array.metadata.codecs)
                              for _, array in group.arrays())
     gridded = _gridded(group)
@@ -228,7 +220,7 @@ def verify_store(path: Path, plan: StudyPlan) -> Report:
     _check_coordinates(group, plan, coordinates, report)
     _decode_all(group, f"{BOOKKEEPING}/writes", report, chunk_of=lambda index: index[0])
     for chunk, owned in zip(plan.grid.chunks(), chunk_owners(group, plan, gridded)):
-        present = [_file(path, name, group[name], index).is_file() for name, index in owned]
+        present = [chunk_file(path, name, group[name], index).is_file() for name, index in owned]
         if not done[chunk.id]:
             if all(present):
                 report.data_without_done.append(chunk.id)
@@ -248,14 +240,10 @@ def _check_done_chunk(group: zarr.Group, chunk, owned: list[tuple[str, tuple]], 
     status = None
     intact = True
     for name, index in owned:
-        array = group[name]
-        try:
-            values = _decode(array, index)
-        except Exception as exc:  # any codec's failure is damage of this one chunk
-            report.bad_chunks.append(BadChunk(name, array.metadata.encode_chunk_key(index), chunk.id, _reason(exc)))
+        values = _decoded(group[name], name, index, chunk.id, report)
+        if values is None:
             intact = False
-            continue
-        if name == "status":
+        elif name == "status":
             status = values
         elif name in FINITE_WHERE_OK:
             finite &= np.isfinite(values).all(axis=tuple(range(len(chunk.shape), values.ndim)))

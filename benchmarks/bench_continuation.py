@@ -3,7 +3,7 @@
 The window is the study ``seed002_periodic_orbits``: SDOF, xi 0.05, f_m 0.1, f_h 0.4, kappa (0.3,),
 b 1, Omega from 1.62 down to 1.44 (the P1 -> P2 -> P4 -> P8 cascade).
 
-1. Continuation (``gearmodels.continuation.continue_orbits``): P1 from Omega = 1.62, branch
+1. Continuation (``gearmodels.analysis.continuation.continue_orbits``): P1 from Omega = 1.62, branch
    switching at every period doubling up to P8, 256 event-located RK4 steps per period, one core.
    Reported: wall time, orbits on the branches, forcing periods integrated (state + variational
    equations, counted from the flows), and where it puts the doublings (to ~1e-8).
@@ -23,11 +23,11 @@ import time
 
 import numpy as np
 
-from gearmodels import orbits
-from gearmodels.continuation import ContinuationSettings, continue_orbits
+from gearmodels.analysis import orbits
+from gearmodels.analysis.continuation import ContinuationSettings, continue_orbits
 from gearmodels.integrate import RK4Settings, integrate_lanes
 from gearmodels.models import get_model
-from gearmodels.periodicity import detect_period
+from gearmodels.analysis.periodicity import detect_period
 
 MODEL = get_model("sdof")
 PARAMS = {"xi": 0.05, "f_m": 0.1, "f_h": 0.4, "kappa": [0.3], "b": 1.0}

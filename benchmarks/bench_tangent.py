@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from gearmodels import RK4Settings, get_model, integrate_lanes
-from gearmodels.lyapunov import LyapunovSettings, lyapunov_spectrum
+from gearmodels.analysis.lyapunov import LyapunovSettings, lyapunov_spectrum
 
 CASES = {
     # seed003_sdof_frequency's light load, Omega over its non-periodic band

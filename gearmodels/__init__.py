@@ -6,7 +6,7 @@ values and arrays and returns plain arrays or small result objects.
 
 from gearmodels.integrate import RK4Settings, Response, integrate_lanes, series_outputs
 from gearmodels.models import available_models, get_model
-from gearmodels.periodicity import detect_period
+from gearmodels.analysis.periodicity import detect_period
 
 __version__ = "0.1.0"
 

@@ -415,7 +415,7 @@ class LaneChunk:
 @dataclass
 class PreparedLanes:
     """Lanes of one model with their step nodes and tables, built once by :func:`prepare_lanes` and
-    advanced by any number of kernel calls (:func:`advance_lanes`, ``gearmodels.lyapunov``)."""
+    advanced by any number of kernel calls (:func:`advance_lanes`, ``gearmodels.analysis.lyapunov``)."""
 
     model: object
     lanes: dict

@@ -23,7 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 from yaml import MarkedYAMLError
 
-from gearmodels.classify import MIN_SAMPLES
+from gearmodels.analysis.classify import MIN_SAMPLES
 from gearmodels.params import ParameterError
 
 

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from gearmodels.continuation import KINDS, ContinuationSettings, coexistence_windows, continue_orbits
+from gearmodels.analysis.continuation import KINDS, ContinuationSettings, coexistence_windows, continue_orbits
 from gearmodels.integrate import ACCURACY_LIMIT, check_step_size
-from gearmodels.orbits import Flow
+from gearmodels.analysis.orbits import Flow
 from gearmodels.params import Param, ParameterError
 from pipeline.config import Config, ConfigError
 from pipeline.outputs import replacing

@@ -28,10 +28,10 @@ from matplotlib.colors import BoundaryNorm, LinearSegmentedColormap, ListedColor
 from matplotlib.layout_engine import PlaceHolderLayoutEngine  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from gearmodels.classify import (CHAOTIC, DIVERGED, LONG_PERIODIC, MOTION_CODES, NOT_COMPUTED, PERIODIC,  # noqa: E402
+from gearmodels.analysis.classify import (CHAOTIC, DIVERGED, LONG_PERIODIC, MOTION_CODES, NOT_COMPUTED, PERIODIC,  # noqa: E402
                                  QUASI_PERIODIC, UNRESOLVED)
-from gearmodels.basins import DIVERGED_LABEL, NOT_COMPUTED_LABEL, NOT_PERIODIC_LABEL, identify_attractors  # noqa: E402
-from gearmodels.periodicity import DIVERGED as DIVERGED_PERIOD  # noqa: E402
+from gearmodels.analysis.basins import DIVERGED_LABEL, NOT_COMPUTED_LABEL, NOT_PERIODIC_LABEL, identify_attractors  # noqa: E402
+from gearmodels.analysis.periodicity import DIVERGED as DIVERGED_PERIOD  # noqa: E402
 
 from pipeline.outputs import record_figures, replacing, write_text  # noqa: E402
 from pipeline.config import PlotConfig  # noqa: E402

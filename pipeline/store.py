@@ -37,8 +37,8 @@ import xarray as xr
 import zarr
 from zarr.codecs import BloscCodec, Crc32cCodec, ZstdCodec
 
-from gearmodels.classify import MOTION_CODES
-from gearmodels.periodicity import DIVERGED, NOT_PERIODIC
+from gearmodels.analysis.classify import MOTION_CODES
+from gearmodels.analysis.periodicity import DIVERGED, NOT_PERIODIC
 from pipeline.config import ConfigError
 from pipeline.fingerprint import code_fingerprint, describe_change
 from pipeline.plan import HASHED_KEYS, StudyPlan

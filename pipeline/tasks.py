@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from gearmodels import detect_period, series_outputs
-from gearmodels.classify import MotionRule, classify_lanes
+from gearmodels.analysis.classify import MotionRule, classify_lanes
 from gearmodels.integrate import STATUS_OK
-from gearmodels.lyapunov import LyapunovSettings, lyapunov_spectrum
-from gearmodels.sweeps import integrate_lines
+from gearmodels.analysis.lyapunov import LyapunovSettings, lyapunov_spectrum
+from gearmodels.analysis.sweeps import integrate_lines
 from pipeline.plan import StudyPlan, rk4_settings
 from pipeline.fingerprint import code_fingerprint
 from pipeline.store import is_done, write_chunk

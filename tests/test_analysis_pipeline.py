@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from gearmodels.classify import CHAOTIC, MOTION_CODES, PERIODIC
+from gearmodels.analysis.classify import CHAOTIC, MOTION_CODES, PERIODIC
 from pipeline.config import ConfigError
 from pipeline.plan import make_plan
 from pipeline.run import run_study

@@ -6,7 +6,7 @@ import numpy as np
 import xarray as xr
 
 from gearmodels import RK4Settings, get_model, integrate_lanes
-from gearmodels.basins import identify_attractors
+from gearmodels.analysis.basins import identify_attractors
 from pipeline.plan import make_plan
 from pipeline.plots import basins_outputs
 from pipeline.store import create_or_open

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from gearmodels.classify import (CHAOTIC, DIVERGED, LONG_PERIODIC, PERIODIC, QUASI_PERIODIC, UNRESOLVED,
+from gearmodels.analysis.classify import (CHAOTIC, DIVERGED, LONG_PERIODIC, PERIODIC, QUASI_PERIODIC, UNRESOLVED,
                                  MotionRule, classify_lanes, classify_motion, zero_one_test)
 
 N = 1000
@@ -99,7 +99,7 @@ def test_real_gear_points_of_each_type():
     """SDOF gear pair at the seed002_sdof_lyapunov choices (light load, xi = 0.05): a period-1, a
     period-2, a chaotic point, a slowly converging orbit near a bifurcation and a diverged lane."""
     from gearmodels import RK4Settings, detect_period, get_model, integrate_lanes
-    from gearmodels.lyapunov import LyapunovSettings, lyapunov_spectrum
+    from gearmodels.analysis.lyapunov import LyapunovSettings, lyapunov_spectrum
 
     sdof = get_model("sdof")
     xi = 0.05

@@ -6,11 +6,11 @@ import pytest
 import xarray as xr
 from scipy.optimize import brentq
 
-from gearmodels.continuation import ContinuationSettings, coexistence_windows, continue_orbits
+from gearmodels.analysis.continuation import ContinuationSettings, coexistence_windows, continue_orbits
 from gearmodels.integrate import RK4Settings, integrate_lanes
 from gearmodels.models import get_model
-from gearmodels.orbits import Flow, shoot
-from gearmodels.periodicity import detect_period
+from gearmodels.analysis.orbits import Flow, shoot
+from gearmodels.analysis.periodicity import detect_period
 from pipeline.continuation import continuation_due, continuation_hash
 from pipeline.plan import make_plan
 from tests.conftest import make_config, run_cli

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from gearmodels.friction import (buckingham_mu, friction_arm, hertz_half_width, hertz_pressure,
+from gearmodels.physics.friction import (buckingham_mu, friction_arm, hertz_half_width, hertz_pressure,
                                  xu_kahraman_mesh_mu, xu_kahraman_mu)
-from gearmodels.geometry import SpurGear, SpurPair
+from gearmodels.physics.geometry import SpurGear, SpurPair
 
 
 def seed000_pair():

@@ -7,8 +7,8 @@ import pytest
 from scipy.integrate import quad, solve_ivp
 
 from gearmodels import RK4Settings, get_model, integrate_lanes
-from gearmodels.friction import buckingham_mu, friction_arm
-from gearmodels.mesh_stiffness import mesh_stiffness
+from gearmodels.physics.friction import buckingham_mu, friction_arm
+from gearmodels.physics.mesh_stiffness import mesh_stiffness
 from gearmodels.models.friction_sdof import GEOMETRY, operating_point, rhs
 from gearmodels.params import ParameterError
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from gearmodels.geometry import SpurGear, SpurPair
+from gearmodels.physics.geometry import SpurGear, SpurPair
 
 DEG20 = math.radians(20.0)
 

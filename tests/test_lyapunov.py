@@ -8,7 +8,7 @@ import pytest
 from lorenz_model import MODEL as LORENZ
 
 from gearmodels import get_model
-from gearmodels.lyapunov import LyapunovSettings, largest_lyapunov_two_trajectory, lyapunov_spectrum
+from gearmodels.analysis.lyapunov import LyapunovSettings, largest_lyapunov_two_trajectory, lyapunov_spectrum
 from gearmodels.models import multi_clearance
 from gearmodels.models.base import coefficients_at
 

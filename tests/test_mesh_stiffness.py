@@ -8,12 +8,12 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from gearmodels.geometry import SpurGear, SpurPair
-from gearmodels.mesh_stiffness import (
+from gearmodels.physics.geometry import SpurGear, SpurPair
+from gearmodels.physics.mesh_stiffness import (
     hertz_stiffness, mesh_stiffness, mesh_stiffness_wave, stiffness_harmonics,
     tooth_compliance,
 )
-from gearmodels.stiffness import fourier_stiffness
+from gearmodels.physics.stiffness import fourier_stiffness
 
 E, NU = 206e9, 0.3
 MODULE, WIDTH = 3e-3, 20e-3
@@ -166,7 +166,7 @@ def test_wave_matches_direct_evaluation_at_integrator_shapes():
     np.testing.assert_allclose(wave(stages), direct, rtol=1e-11)
     np.testing.assert_allclose(wave.switch_phases, [0.0, pair.contact_ratio - 1.0], rtol=1e-14)
     switch = wave.switch_phases[1]
-    # the value after the jump at the switch, as gearmodels.stiffness does
+    # the value after the jump at the switch, as gearmodels.physics.stiffness does
     assert wave(np.array([switch])) == pytest.approx(wave(np.array([switch + 1e-12])), rel=1e-9)
     assert mesh_stiffness_wave(pair, E, NU) is wave
 

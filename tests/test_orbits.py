@@ -8,8 +8,8 @@ from scipy.optimize import brentq, root
 
 from gearmodels.integrate import RK4Settings, integrate_lanes
 from gearmodels.models import get_model
-from gearmodels.orbits import Flow, shoot
-from gearmodels.periodicity import detect_period
+from gearmodels.analysis.orbits import Flow, shoot
+from gearmodels.analysis.periodicity import detect_period
 from tests.orbit_reference import sdof_reference_map
 
 SDOF = get_model("sdof")

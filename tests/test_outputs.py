@@ -9,7 +9,7 @@ import pytest
 import xarray as xr
 
 from gearmodels import RK4Settings, get_model, integrate_lanes, series_outputs
-from gearmodels.mesh_stiffness import mesh_stiffness
+from gearmodels.physics.mesh_stiffness import mesh_stiffness
 from gearmodels.models.friction_sdof import GEOMETRY, operating_point
 
 SDOF, FRICTION, MULTI = get_model("sdof"), get_model("friction_sdof"), get_model("multi_clearance")

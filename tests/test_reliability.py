@@ -77,13 +77,13 @@ def test_resuming_with_changed_physics_code_is_refused_unless_asked(tmp_path):
     for cid in (0, 1):  # an interrupted run of this code
         run_chunk(plan, str(path), cid)
     changed = _copy_of_the_project(tmp_path / "changed")
-    stiffness = changed / "gearmodels" / "stiffness.py"
+    stiffness = changed / "gearmodels" / "physics" / "stiffness.py"
     stiffness.write_text(stiffness.read_text() + "\n# an edit of the physics\n")
 
     refused = finished_cli(*args, tree=changed)
     assert refused.returncode == 2, refused.stderr_text
     line, = refused.stderr_text.strip().splitlines()
-    assert "holds 2 chunk(s) computed by code" in line and "gearmodels/stiffness.py" in line, line
+    assert "holds 2 chunk(s) computed by code" in line and "gearmodels/physics/stiffness.py" in line, line
     assert "resume_with_changed_code=true" in line
     assert write_counts(path).tolist() == [1, 1, 0, 0, 0, 0]
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from gearmodels import RK4Settings, detect_period, get_model, integrate_lanes
-from gearmodels.stiffness import rectangular_levels
+from gearmodels.physics.stiffness import rectangular_levels
 
 SDOF = get_model("sdof")
 XI, F_H = 0.05, 0.1

@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from gearmodels import RK4Settings, get_model, integrate_lanes
-from gearmodels.sweeps import integrate_lines
+from gearmodels.analysis.sweeps import integrate_lines
 from pipeline.config import ConfigError
 from pipeline.plan import make_plan
 from pipeline.store import build_template

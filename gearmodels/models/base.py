@@ -73,7 +73,7 @@ class Model:
     * ``switching(y, p, c) -> tuple``: optional numba function (arguments as ``rhs``), the
       state-dependent switching functions ``g_k(y, tau)`` whose zero sets are where the vector
       field or its Jacobian is non-smooth (e.g. ``x - b(tau)``, ``x + b(tau)``); event-located
-      integration (``gearmodels.orbits``) stops on them. Time-only switches are ``switching_phases``.
+      integration (``gearmodels.analysis.orbits``) stops on them. Time-only switches are ``switching_phases``.
     * ``field_jumps``: True when the vector field itself jumps on a switching surface (contact-only
       damping), so the variational equations need saltation matrices there.
     """

@@ -24,12 +24,12 @@ from functools import lru_cache
 import numba
 import numpy as np
 
-from gearmodels.backlash import (BACKLASH_ALPHA, backlash_function, clearance_surfaces, contact_state,
+from gearmodels.physics.backlash import (BACKLASH_ALPHA, backlash_function, clearance_surfaces, contact_state,
                                 time_varying_backlash)
-from gearmodels.friction import buckingham_mu, friction_arm
-from gearmodels.geometry import SpurGear, SpurPair, equivalent_mass
+from gearmodels.physics.friction import buckingham_mu, friction_arm
+from gearmodels.physics.geometry import SpurGear, SpurPair, equivalent_mass
 from gearmodels.integrate import build_kernel
-from gearmodels.mesh_stiffness import mesh_stiffness, mesh_stiffness_wave
+from gearmodels.physics.mesh_stiffness import mesh_stiffness, mesh_stiffness_wave
 from gearmodels.models.base import (Choice, Model, Output, ParameterError, ParamSet, State, coefficients_at,
                                     oscillator_rate, scalar)
 

@@ -21,13 +21,13 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from gearmodels.backlash import (BACKLASH_ALPHA, backlash_function, clearance_surfaces, contact_state,
+from gearmodels.physics.backlash import (BACKLASH_ALPHA, backlash_function, clearance_surfaces, contact_state,
                                 time_varying_backlash)
-from gearmodels.excitation import LOAD_PARAMS, apply_force_ratio, transmission_error_force
-from gearmodels.geometry import equivalent_mass
+from gearmodels.physics.excitation import LOAD_PARAMS, apply_force_ratio, transmission_error_force
+from gearmodels.physics.geometry import equivalent_mass
 from gearmodels.integrate import build_kernel
 from gearmodels.models.base import Model, Output, ParamSet, State, coefficients_at, distinct_lanes, scalar
-from gearmodels.stiffness import FOURIER_HARMONICS, check_fourier_harmonics, lanes_fourier_stiffness
+from gearmodels.physics.stiffness import FOURIER_HARMONICS, check_fourier_harmonics, lanes_fourier_stiffness
 
 # Table 1 of seed 003 (module and masses are lost in print): base radius 40 mm, pressure angle
 # 20 deg, so pitch radius r_b / cos(20 deg); a solid disc I = m r_p^2 / 2 gives the mass

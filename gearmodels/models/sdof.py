@@ -15,13 +15,13 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from gearmodels.backlash import (BACKLASH_ALPHA, backlash_function, clearance_surfaces, contact_state,
+from gearmodels.physics.backlash import (BACKLASH_ALPHA, backlash_function, clearance_surfaces, contact_state,
                                 time_varying_backlash)
-from gearmodels.excitation import LOAD_PARAMS, apply_force_ratio, transmission_error_force
+from gearmodels.physics.excitation import LOAD_PARAMS, apply_force_ratio, transmission_error_force
 from gearmodels.integrate import build_kernel
 from gearmodels.models.base import (Choice, Model, Output, ParamSet, State, coefficients_at, oscillator_rate,
                                     scalar)
-from gearmodels.stiffness import (FOURIER_HARMONICS, check_fourier_harmonics, lanes_fourier_stiffness,
+from gearmodels.physics.stiffness import (FOURIER_HARMONICS, check_fourier_harmonics, lanes_fourier_stiffness,
                                   rectangular_levels, rectangular_stiffness, rectangular_switch_phase)
 
 _XI = 0  # row of the constant-parameter matrix

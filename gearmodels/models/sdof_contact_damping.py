@@ -8,7 +8,7 @@ touch (seed 004, eqs. 4a-4c):
 Everything else (stiffness waves, load, transmission error, time-varying backlash, parameters) is
 the sdof model's. The damper's force jumps by ``2 xi x'`` when the teeth meet or separate, so the
 vector field is discontinuous on ``x = +-b(tau)`` (``field_jumps``): the variational equations need
-saltation matrices there (``gearmodels.orbits``). The fixed-step lane kernel integrates it with
+saltation matrices there (``gearmodels.analysis.orbits``). The fixed-step lane kernel integrates it with
 first-order accuracy across those jumps; event-located integration restores the order.
 """
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from gearmodels.backlash import backlash_function, clearance_surfaces, contact_state
+from gearmodels.physics.backlash import backlash_function, clearance_surfaces, contact_state
 from gearmodels.integrate import build_kernel
 from gearmodels.models import sdof
 from gearmodels.models.base import Model, Output, coefficients_at

@@ -3,9 +3,9 @@
 Three indicators, computed independently, decide together (rule: :func:`classify_motion`,
 documented in docs/models.md, "Motion classification"):
 
-* the period of the stroboscopic (Poincare) samples (:func:`gearmodels.periodicity.detect_period`);
+* the period of the stroboscopic (Poincare) samples (:func:`gearmodels.analysis.periodicity.detect_period`);
 * the largest Lyapunov exponent ``lambda_1`` per unit of dimensionless time
-  (:func:`gearmodels.lyapunov.lyapunov_spectrum`);
+  (:func:`gearmodels.analysis.lyapunov.lyapunov_spectrum`);
 * the 0-1 test for chaos (Gottwald & Melbourne, Proc. R. Soc. A 460 (2004) 603; SIAM J. Appl.
   Dyn. Syst. 8 (2009) 129), correlation method, on the stroboscopic samples of the observable:
   ``K`` near 0 for regular motion (periodic or quasi-periodic), near 1 for chaos.
@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from gearmodels.periodicity import DIVERGED as PERIOD_DIVERGED
-from gearmodels.periodicity import detect_period
+from gearmodels.analysis.periodicity import DIVERGED as PERIOD_DIVERGED
+from gearmodels.analysis.periodicity import detect_period
 
 #: motion codes (CF flag values of the stored ``motion`` variable)
 NOT_COMPUTED = -2

@@ -9,7 +9,7 @@ circle, counted towards the pitch point P. For an external pair N2 lies beyond P
 internal pair N2 lies behind N1 (N2-N1-P), so the ring flank's radius of curvature is
 ``KN2 = N1N2 + u`` instead of ``N1N2 - u``.
 
-Mesh-cycle convention (the one of ``gearmodels.stiffness``: double contact during the first
+Mesh-cycle convention (the one of ``gearmodels.physics.stiffness``: double contact during the first
 ``eps - 1`` of each cycle): at phase 0 a new tooth pair enters contact at A, the start of the active
 path (pinion root, gear tip for a driving pinion). Pair ``j`` is at ``(s mod 1 + j) p_b`` from A and
 in contact while that distance is ``<= AB`` (the leaving pair still counts at B);

@@ -2,7 +2,7 @@
 period-doubling and Neimark-Sacker detection and branch switching at period doubling.
 
 A branch of period-``n`` orbits is the solution curve of ``R(y, lam) = P^n(y; lam) - y = 0`` in
-``u = (y, lam)``, ``P`` the stroboscopic map of :class:`gearmodels.orbits.Flow`. From a point
+``u = (y, lam)``, ``P`` the stroboscopic map of :class:`gearmodels.analysis.orbits.Flow`. From a point
 ``u_k`` with unit tangent ``t_k`` (the null vector of ``[M - I, R_lam]``, oriented by
 ``t_k . t_{k-1} > 0``) the predictor is ``u_k + ds t_k``; the corrector is Newton on
 ``R = 0, t_k . (u - u_k) = ds`` with Jacobian ``[[M - I, R_lam], [t_k^T]]`` (``M`` the monodromy
@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gearmodels.orbits import Flow, ShootingError, floquet_multipliers
+from gearmodels.analysis.orbits import Flow, ShootingError, floquet_multipliers
 
 KINDS = ("fold", "period_doubling", "neimark_sacker", "grazing")
 

@@ -1,7 +1,7 @@
 """Tooth friction: friction coefficients, Hertzian line contact and the friction arms of a mesh.
 
 SI units in every argument and result (m, m/s, rad/s, N, N/m, Pa, Pa s). Phases of the mesh
-cycle are in cycles, with the convention of ``gearmodels.geometry``. Per-pair arrays have shape
+cycle are in cycles, with the convention of ``gearmodels.physics.geometry``. Per-pair arrays have shape
 ``(n_pairs, *phase.shape)``.
 
 * Buckingham's coefficient of seed 000, a function of the sliding velocity only.
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gearmodels.geometry import SpurPair
+from gearmodels.physics.geometry import SpurPair
 
 
 def buckingham_mu(sliding_velocity):

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gearmodels.periodicity import DIVERGED, NOT_PERIODIC
+from gearmodels.analysis.periodicity import DIVERGED, NOT_PERIODIC
 
 NOT_PERIODIC_LABEL = "not periodic"
 DIVERGED_LABEL = "diverged"

@@ -8,7 +8,7 @@ in the deflection of the gear body under the tooth (fillet foundation, Sainsot, 
 series within a pair and the pairs in contact act in parallel.
 
 SI units throughout: lengths in m, angles in rad, E in Pa, stiffness in N/m, compliance in m/N.
-Phases of the mesh cycle are in cycles with the convention of ``gearmodels.geometry``: a new pair
+Phases of the mesh cycle are in cycles with the convention of ``gearmodels.physics.geometry``: a new pair
 enters contact at phase 0. Equations, assumptions and computed values: docs/models.md.
 """
 
@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from gearmodels.geometry import SpurPair, involute
+from gearmodels.physics.geometry import SpurPair, involute
 
 # Gauss-Legendre nodes for the tooth integrals: the integrands are smooth on [-alpha_1, beta_root]
 # and 48 nodes reach double precision (checked against adaptive Cartesian quadrature in the tests).
@@ -208,7 +208,7 @@ class StiffnessWave:
     any shape) returns ``k / mean`` (mean 1). Between two switches the stiffness is analytic in
     the phase, so each zone holds its own Chebyshev interpolant of the potential-energy stiffness
     (never one across a jump); at a switch the value after it is returned, as in
-    ``gearmodels.stiffness``.
+    ``gearmodels.physics.stiffness``.
     """
 
     mean: float
@@ -245,7 +245,7 @@ def mesh_stiffness_wave(pair: SpurPair, E: float, nu: float,
 
 class StiffnessHarmonics(NamedTuple):
     """``k(s) = mean (1 + sum_r kappa[r-1] cos(2 pi r s + psi[r-1]))``: ``mean`` in N/m, ``kappa``
-    (>= 0) and ``psi`` (rad) of shape ``(n_harmonics,)``, the convention of ``gearmodels.stiffness``."""
+    (>= 0) and ``psi`` (rad) of shape ``(n_harmonics,)``, the convention of ``gearmodels.physics.stiffness``."""
 
     mean: float
     kappa: np.ndarray

@@ -1,0 +1,2 @@
+"""Nonlinear analyses of the models: period detection, motion classification, Lyapunov exponents,
+periodic orbits (shooting, Floquet), continuation, basins and sweeps."""

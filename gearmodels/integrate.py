@@ -9,267 +9,24 @@ coefficients (e.g. the rectangular stiffness wave's contact-ratio instant), so n
 a jump in time. Lanes with fewer switching phases than others pad with zero-length steps, which
 leave the state unchanged; this keeps the step count uniform across lanes.
 
-The compiled kernel is generic over the model. numba neither inlines nor caches a right-hand side
-passed as an argument (the dispatcher's type differs per process), so :func:`build_kernel` compiles
-the kernel source into the model module's own namespace, where ``rhs`` is a plain global: the call
-is inlined and numba's on-disk cache is keyed on the model's file. numba would not notice an edit
-of this module there, so the kernel's function names carry a hash of this file's source.
-
-Speed comes from LLVM vectorising the loop over lanes (4 lanes per AVX2 instruction): lanes are
-innermost, each lane's whole RK4 step is straight-line scalar code on tuples, and the kernel works
-on tile-local copies whose widths are compile-time constants. The kernel is compiled with
-``fastmath={"contract"}`` only, which fuses multiply-adds (results differ from unfused arithmetic
-in the last bits; chaotic lanes amplify that like any rounding change) but keeps NaN and infinity
-semantics, on which the divergence test relies.
+The compiled loop is the model's RK4 lane kernel (:mod:`gearmodels.kernels.rk4`, compiled per
+model by :func:`gearmodels.kernels.model_kernels`).
 """
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
-from pathlib import Path
 
-import numba
 import numpy as np
 
+from gearmodels.models.base import RecordPlan
 from gearmodels.params import ParameterError
-
-_inline_jit = numba.njit(cache=True, nogil=True, inline="always")
 
 #: status codes stored per lane
 STATUS_OK = 0
 STATUS_DIVERGED = 1
 
 _CHUNK = 256  # lanes per call of the kernel
-_TILE = 32  # lanes per tile, its tables and step buffer stay in L2 (16: no faster, 64: slower)
-
-_KERNEL_SOURCE = """
-@_nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def advance_TAG(y, P, tv, dt, n_transient, n_kept, bound, obs, rate,
-                series_slot, uniform_index, poincare, x_max, x_min, local_maxima, series, status):
-    M = dt.shape[0]
-    # Tile-local copies, always _TILE lanes wide: with compile-time strides and trip count LLVM
-    # vectorises the lane loop (with a runtime width it runs about half as fast). Allocated once
-    # per call: per tile, allocator behaviour (e.g. a Dask worker's MALLOC_TRIM_THRESHOLD_) showed
-    # up as a 15 % slow-down.
-    ybuf = _np.empty((M + 1, _N_STATE, _TILE))
-    Pt = _np.empty((_N_CONSTANTS, _TILE))
-    tvt = _np.empty((M, 3, _N_TABLES, _TILE))
-    # full and sixth step: a vector division per lane-step costs more than an rhs call
-    h = _np.empty((2, M, _TILE))
-    active = _np.zeros(_TILE, dtype=_np.bool_)
-    for t0 in range(0, y.shape[1], _TILE):
-        _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate, series_slot,
-                          uniform_index, poincare, x_max, x_min, local_maxima, series, status,
-                          ybuf, Pt, tvt, h, active)
-
-
-@_nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, inline="always")
-def _advance_tile_TAG(t0, y, P, tv, dt, n_transient, n_kept, bound, obs, rate, series_slot,
-                      uniform_index, poincare, x_max, x_min, local_maxima, series, status,
-                      ybuf, Pt, tvt, h, active):
-    M = dt.shape[0]
-    N = uniform_index.shape[0]
-    L = _load_tile(t0, y, P, tv, dt, status, ybuf, M, Pt, tvt, h, active)
-    for p in range(n_transient + n_kept):
-        ybuf[0] = ybuf[M]
-        for m in range(M):
-            for lane in range(_TILE):
-                step = h[0, m, lane]
-                half = 0.5 * step
-                par = _load_constants(Pt, lane)
-                y0 = _load_state(ybuf, m, lane)
-                k1 = rhs(y0, par, _load_tables(tvt, m, 0, lane))
-                mid = _load_tables(tvt, m, 1, lane)
-                k2 = rhs(_axpy(y0, half, k1), par, mid)
-                k3 = rhs(_axpy(y0, half, k2), par, mid)
-                k4 = rhs(_axpy(y0, step, k3), par, _load_tables(tvt, m, 2, lane))
-                _store_rk4(ybuf, m + 1, lane, y0, h[1, m, lane], k1, k2, k3, k4)
-        kept = p - n_transient
-        for lane in range(L):
-            if not active[lane]:
-                continue
-            finite = True
-            for i in range(_N_STATE):
-                if not _np.abs(ybuf[M, i, lane]) <= bound:
-                    finite = False
-            if not finite:
-                status[t0 + lane] = 1
-                active[lane] = False
-                ybuf[M, :, lane] = 0.0
-                h[:, :, lane] = 0.0
-        if kept < 0:
-            continue
-        _period_extremes(ybuf, h[0], active, t0, obs, rate, kept, x_max, x_min, local_maxima)
-        for lane in range(L):
-            if not active[lane]:
-                continue
-            out = t0 + lane
-            for i in range(_N_STATE):
-                poincare[out, kept, i] = ybuf[M, i, lane]
-            slot = series_slot[out]
-            if slot >= 0:
-                for j in range(N):
-                    for i in range(_N_STATE):
-                        series[slot, kept * N + j, i] = ybuf[uniform_index[j, out], i, lane]
-    for lane in range(L):
-        for i in range(_N_STATE):
-            y[i, t0 + lane] = ybuf[M, i, lane]
-"""
-
-
-def _tuple_helpers(n_state: int, n_constants: int, n_tables: int) -> str:
-    """Source of the kernel's per-lane tuple loads, stores and RK4 combinations.
-
-    Unrolled per component, so the lane loop body is straight-line scalar code.
-    """
-    def tup(fmt, n):
-        return "(" + "".join(fmt.format(i=i) + ", " for i in range(n)) + ")"
-
-    store = "\n".join(f"    a[m, {i}, lane] = y[{i}] + h6 * (k1[{i}] + 2.0 * (k2[{i}] + k3[{i}])"
-                      f" + k4[{i}])" for i in range(n_state))
-    return f"""
-@_inline
-def _load_state(a, m, lane):
-    return {tup("a[m, {i}, lane]", n_state)}
-
-
-@_inline
-def _load_constants(a, lane):
-    return {tup("a[{i}, lane]", n_constants)}
-
-
-@_inline
-def _load_tables(a, m, s, lane):
-    return {tup("a[m, s, {i}, lane]", n_tables)}
-
-
-@_inline
-def _load_tile(t0, y, P, tv, dt, status, ybuf, row, Pt, tvt, h, active):
-    # Copy one tile's lanes into the kernel's tile buffers (the state into ybuf[row]) and return
-    # how many real lanes it has. Lane innermost: contiguous reads of the caller's arrays; padding
-    # lanes repeat the tile's last lane and, like lanes that diverged before, stay frozen: they
-    # take zero-length steps, so the hot loop needs no branch.
-    L = min(_TILE, y.shape[1] - t0)
-    for lane in range(_TILE):
-        active[lane] = lane < L and status[t0 + min(lane, L - 1)] == 0
-    for lane in range(_TILE):
-        src = t0 + min(lane, L - 1)
-        for i in range(_N_STATE):
-            ybuf[row, i, lane] = y[i, src]
-        for i in range(_N_CONSTANTS):
-            Pt[i, lane] = P[i, src]
-    for m in range(dt.shape[0]):
-        for s in range(3):
-            for i in range(_N_TABLES):
-                for lane in range(_TILE):
-                    tvt[m, s, i, lane] = tv[m, s, i, t0 + min(lane, L - 1)]
-        for lane in range(_TILE):
-            step = dt[m, t0 + min(lane, L - 1)] if active[lane] else 0.0
-            h[0, m, lane] = step
-            h[1, m, lane] = step / 6.0
-    return L
-
-
-@_inline
-def _axpy(y, a, k):
-    return {tup("y[{i}] + a * k[{i}]", n_state)}
-
-
-@_inline
-def _store_rk4(a, m, lane, y, h6, k1, k2, k3, k4):
-{store}
-"""
-
-
-@_inline_jit
-def _hermite_extremum(x0, v0, x1, v1, h):
-    """Extremum of the cubic Hermite interpolant on one step where the rate changes sign.
-
-    With ``s`` in [0, 1] the derivative ``dp/ds = a s^2 + b s + c`` has exactly one root there.
-    """
-    a = 6.0 * (x0 - x1) + 3.0 * h * (v0 + v1)
-    b = 6.0 * (x1 - x0) - h * (4.0 * v0 + 2.0 * v1)
-    c = h * v0
-    if abs(a) <= 1e-14 * (abs(b) + abs(c)):
-        s = -c / b
-    else:
-        disc = max(b * b - 4.0 * a * c, 0.0)
-        q = -0.5 * (b + np.copysign(np.sqrt(disc), b))
-        s = q / a
-        if not (0.0 <= s <= 1.0) and q != 0.0:
-            s = c / q
-    s = min(max(s, 0.0), 1.0)
-    s2 = s * s
-    s3 = s2 * s
-    return ((2.0 * s3 - 3.0 * s2 + 1.0) * x0 + (s3 - 2.0 * s2 + s) * h * v0
-            + (3.0 * s2 - 2.0 * s3) * x1 + (s3 - s2) * h * v1)
-
-
-@_inline_jit
-def _period_extremes(ybuf, dt, active, t0, obs, rate, kept, x_max, x_min, local_maxima):
-    """Per-period max/min of the observable and its local maxima, refined between step nodes,
-    for the active lanes of one tile (output lane ``t0 + lane``).
-
-    Lanes are innermost so that the step buffer streams through the cache once.
-    """
-    n_lanes = active.shape[0]
-    max_peaks = local_maxima.shape[2]
-    hi = ybuf[0, obs].copy()
-    lo = hi.copy()
-    found = np.zeros(n_lanes, dtype=np.int64)
-    for m in range(dt.shape[0]):
-        # a vectorised pass over the tile, and a scalar one only where some rate changes sign;
-        # frozen lanes take zero-length steps, so the rate test skips them
-        turns = 0
-        for lane in range(n_lanes):
-            x1 = ybuf[m + 1, obs, lane]
-            hi[lane] = max(hi[lane], x1)
-            lo[lane] = min(lo[lane], x1)
-            v0 = ybuf[m, rate, lane]
-            v1 = ybuf[m + 1, rate, lane]
-            turns += (dt[m, lane] > 0.0) & ((v0 > 0.0) != (v1 > 0.0))
-        if turns == 0:
-            continue
-        for lane in range(n_lanes):
-            v0 = ybuf[m, rate, lane]
-            v1 = ybuf[m + 1, rate, lane]
-            h = dt[m, lane]
-            if h > 0.0 and (v0 > 0.0) != (v1 > 0.0):
-                xe = _hermite_extremum(ybuf[m, obs, lane], v0, ybuf[m + 1, obs, lane], v1, h)
-                if v0 > 0.0:
-                    hi[lane] = max(hi[lane], xe)
-                    if found[lane] < max_peaks:
-                        local_maxima[t0 + lane, kept, found[lane]] = xe
-                        found[lane] += 1
-                else:
-                    lo[lane] = min(lo[lane], xe)
-    for lane in range(n_lanes):
-        if active[lane]:
-            x_max[t0 + lane, kept] = hi[lane]
-            x_min[t0 + lane, kept] = lo[lane]
-
-
-def build_kernel(namespace: dict, n_state: int, n_constants: int, n_tables: int):
-    """Compile the RK4 lane kernel into a model module's namespace and return it.
-
-    ``namespace`` must be the module's ``globals()`` and define ``rhs(y, p, c) -> dy``, a numba
-    function of one lane on tuples of floats whose lengths are these compile-time constants:
-    the state ``y`` (``n_state``), the lane's constant parameters ``p`` (``n_constants``, the
-    rows of the model's ``constants``) and its time-varying values ``c`` (``n_tables``, the rows
-    of the model's ``tables`` at the current RK4 stage). It returns the ``n_state`` derivatives
-    as a tuple. Declare it ``inline="always"``, unpack or index the tuples with constants, and
-    keep it branch-free (min/max and simple conditional expressions become selects): the
-    kernel's lane loop only vectorises if the inlined ``rhs`` is straight-line code.
-    """
-    namespace.update(_nb=numba, _np=np, _inline=_inline_jit, _period_extremes=_period_extremes,
-                     _TILE=_TILE, _N_STATE=n_state, _N_CONSTANTS=n_constants, _N_TABLES=n_tables)
-    tag = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
-    source = (_tuple_helpers(n_state, n_constants, n_tables)
-              + _KERNEL_SOURCE.replace("_TAG", "_" + tag))
-    exec(compile(source, namespace["__file__"], "exec"), namespace)
-    return namespace["advance_" + tag]
-
 
 @dataclass(frozen=True)
 class RK4Settings:
@@ -286,31 +43,60 @@ class RK4Settings:
 class Response:
     """Per-lane results of :func:`integrate_lanes` (lanes on the first axis).
 
+    ``records`` holds every per-period record of the model's :meth:`~gearmodels.models.base.Model.record_plan`
+    by name: ``(L, kept)`` each, ``(L, kept, max_local_maxima)`` (NaN-padded) for local maxima.
     ``series`` holds the full state at the ``steps_per_period`` uniform samples of every kept
     period for the requested lanes only, at ``tau = (period + j / N) 2 pi / Omega`` counted from
     the end of the transient.
     """
 
     poincare: np.ndarray  # (L, kept, n_state)
-    x_max: np.ndarray  # (L, kept)
-    x_min: np.ndarray  # (L, kept)
-    local_maxima: np.ndarray  # (L, kept, max_local_maxima), NaN-padded
+    scalar_records: np.ndarray  # (L, kept, n_scalar), the kernel's output
+    peak_records: np.ndarray  # (L, kept, n_peak_records, max_local_maxima)
+    plan: RecordPlan
     series: np.ndarray  # (n_series, kept * steps_per_period, n_state)
     status: np.ndarray  # (L,) int8
 
     @classmethod
-    def empty(cls, n_lanes: int, n_state: int, settings: RK4Settings, n_series: int,
+    def empty(cls, model, n_lanes: int, settings: RK4Settings, n_series: int,
               status: np.ndarray | None = None) -> "Response":
         """NaN records (the value of periods never reached) for ``n_lanes`` lanes."""
-        kept = settings.kept_periods
+        kept, n_state = settings.kept_periods, len(model.states)
+        plan = model.record_plan(settings.max_local_maxima)
         return cls(
             poincare=np.full((n_lanes, kept, n_state), np.nan),
-            x_max=np.full((n_lanes, kept), np.nan),
-            x_min=np.full((n_lanes, kept), np.nan),
-            local_maxima=np.full((n_lanes, kept, settings.max_local_maxima), np.nan),
+            scalar_records=np.full((n_lanes, kept, len(plan.scalar)), np.nan),
+            peak_records=np.full((n_lanes, kept, len(plan.peaks), settings.max_local_maxima), np.nan),
+            plan=plan,
             series=np.full((n_series, kept * settings.steps_per_period, n_state), np.nan),
             status=np.zeros(n_lanes, dtype=np.int8) if status is None else status,
         )
+
+    @property
+    def records(self) -> dict[str, np.ndarray]:
+        named = {r.name: self.scalar_records[:, :, i] for i, r in enumerate(self.plan.scalar)}
+        named.update({r.name: self.peak_records[:, :, i] for i, r in enumerate(self.plan.peaks)})
+        return named
+
+    @property
+    def x_max(self) -> np.ndarray:
+        return self.scalar_records[:, :, 0]
+
+    @property
+    def x_min(self) -> np.ndarray:
+        return self.scalar_records[:, :, 1]
+
+    @property
+    def local_maxima(self) -> np.ndarray:
+        """The observable's local maxima, ``(L, kept, max_local_maxima)``."""
+        return self.peak_records[:, :, 0] if self.plan.peaks else np.full(self.poincare.shape[:2] + (0,), np.nan)
+
+    def take(self, lanes, part: "Response") -> None:
+        """Write ``part``'s per-lane records (all but the series) into the lanes ``lanes``."""
+        self.poincare[lanes] = part.poincare
+        self.scalar_records[lanes] = part.scalar_records
+        self.peak_records[lanes] = part.peak_records
+        self.status[lanes] = part.status
 
 
 def step_nodes(steps_per_period: int, switch_phases: np.ndarray):
@@ -402,7 +188,7 @@ def series_outputs(model, params: dict, series: np.ndarray, steps_per_period: in
 
 @dataclass
 class LaneChunk:
-    """The kernel's inputs for the lanes ``start:stop`` (see :func:`build_kernel`)."""
+    """The kernel's inputs for the lanes ``start:stop`` (see :func:`gearmodels.kernels.rk4.advance`)."""
 
     start: int
     stop: int
@@ -451,8 +237,7 @@ def prepare_lanes(model, params: dict, steps_per_period: int) -> PreparedLanes:
         start, end = nodes[:-1], nodes[1:]
         dt = (end - start) * (2.0 * np.pi / chunk[model.frequency])
         stages = np.stack([start, 0.5 * (start + end), end], axis=1)  # (M, 3, L)
-        chunks.append(LaneChunk(a, b, np.ascontiguousarray(model.constants(chunk), dtype=float),
-                                np.ascontiguousarray(model.tables(chunk, stages, start, end)),
+        chunks.append(LaneChunk(a, b, model.kernel_constants(chunk), model.kernel_tables(chunk, stages, start, end),
                                 np.ascontiguousarray(dt), np.ascontiguousarray(uniform_index)))
     return PreparedLanes(model, lanes, steps_per_period, chunks)
 
@@ -469,19 +254,18 @@ def advance_lanes(prepared: PreparedLanes, y: np.ndarray, settings: RK4Settings,
         raise ValueError(f"steps_per_period {settings.steps_per_period} differs from the prepared "
                          f"{prepared.steps_per_period}")
     model = prepared.model
-    n_lanes, n_state = prepared.n_lanes, len(model.states)
+    n_lanes = prepared.n_lanes
     kept = settings.kept_periods
     series_slot = np.full(n_lanes, -1, dtype=np.int64)
     series_slot[np.asarray(series_lanes, dtype=np.int64)] = np.arange(len(series_lanes))
-    out = Response.empty(n_lanes, n_state, settings, len(series_lanes), status)
+    out = Response.empty(model, n_lanes, settings, len(series_lanes), status)
+    kernel = model.kernels.state
     for c in prepared.chunks:
         a, b = c.start, c.stop
         y_chunk = np.ascontiguousarray(y[:, a:b])
-        model.kernel(y_chunk, c.constants, c.tables, c.dt,
-                     settings.transient_periods, kept, float(settings.divergence_bound),
-                     model.observable, model.rate, series_slot[a:b], c.uniform_index,
-                     out.poincare[a:b], out.x_max[a:b], out.x_min[a:b], out.local_maxima[a:b],
-                     out.series, out.status[a:b])
+        kernel(y_chunk, c.constants, c.tables, c.dt, settings.transient_periods, kept,
+               float(settings.divergence_bound), series_slot[a:b], c.uniform_index, out.plan.groups,
+               out.poincare[a:b], out.scalar_records[a:b], out.peak_records[a:b], out.series, out.status[a:b])
         y[:, a:b] = y_chunk
     return out
 

@@ -59,7 +59,7 @@ class StudyPlan:
 
     def estimated_store_bytes(self) -> int:
         return store_bytes(self.grid.size, len(self.model.states), self.solver, len(self.series_points),
-                           len(self.model.outputs))
+                           len(self.model.outputs), len(self.model.records))
 
     def estimated_task_bytes(self) -> int:
         """Peak working memory of one task: the chunk's records (computed, then reshaped and
@@ -67,7 +67,8 @@ class StudyPlan:
         outputs build such tables for every series sample."""
         lanes = math.prod(self.grid.chunk_shape)
         n_state = len(self.model.states)
-        per_lane = self.solver.kept_periods * (n_state + 2 + self.solver.local_maxima_per_period) + 2
+        per_lane = self.solver.kept_periods * (n_state + 2 + len(self.model.records)
+                                               + self.solver.local_maxima_per_period) + 2
         tables = (self.solver.steps_per_period + 2) * 3 * 4 * min(lanes, 256)
         per_sample = n_state + (len(self.model.outputs) + 3 * 4 if self.model.outputs else 0)
         series = len(self.series_points) * self.solver.kept_periods * self.solver.steps_per_period * per_sample
@@ -81,9 +82,11 @@ def rk4_settings(s: SolverConfig) -> RK4Settings:
                        max_local_maxima=s.local_maxima_per_period)
 
 
-def store_bytes(n_points: int, n_state: int, solver: SolverConfig, n_series: int, n_output: int = 0) -> int:
-    """Uncompressed size of a store: its upper bound on disk."""
-    per_point = solver.kept_periods * (n_state + 2 + solver.local_maxima_per_period) + 2
+def store_bytes(n_points: int, n_state: int, solver: SolverConfig, n_series: int, n_output: int = 0,
+                n_records: int = 0) -> int:
+    """Uncompressed size of a store: its upper bound on disk (``n_records``: the model's own per-period
+    records; a local-maxima one counted as one value per period)."""
+    per_point = solver.kept_periods * (n_state + 2 + n_records + solver.local_maxima_per_period) + 2
     series = n_series * solver.kept_periods * solver.steps_per_period * (n_state + n_output)
     return 8 * (n_points * per_point + series)
 

@@ -42,9 +42,9 @@ def prepare(cfg: Config, client=None) -> tuple[StudyPlan, Path]:
     if not path.exists() and cfg.stage != "continuation":
         # sized from the axis specs, before a huge grid is ever expanded
         model = get_model(cfg.model.name) if cfg.model.name in available_models() else None
-        n_state, n_output = (len(model.states), len(model.outputs)) if model else (1, 0)
+        n_state, n_output, n_records = (len(model.states), len(model.outputs), len(model.records)) if model else (1, 0, 0)
         points = grid_points(cfg)
-        check_writable(path.parent, store_bytes(points, n_state, cfg.solver, len(cfg.study.series), n_output),
+        check_writable(path.parent, store_bytes(points, n_state, cfg.solver, len(cfg.study.series), n_output, n_records),
                        f"study.axes: {points:,} points x solver.kept_periods = {cfg.solver.kept_periods}")
     elif path.exists():
         check_store_writable(path, cfg.stage)

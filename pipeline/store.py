@@ -150,6 +150,15 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
         variables["local_maxima"] = (
             dims + ("cycle", "peak"), empty((kept, solver.local_maxima_per_period)),
             {"long_name": f"local maxima of {obs.name} within each period (NaN-padded)", "units": obs.units})
+    for record in model.records:
+        per_peak = record.reduction == "local_maxima"
+        if per_peak and not solver.local_maxima_per_period:
+            continue
+        variables[record.name] = (
+            dims + ("cycle",) + (("peak",) if per_peak else ()),
+            empty((kept,) + ((solver.local_maxima_per_period,) if per_peak else ())),
+            {"long_name": record.long_name, "units": record.units, "reduction": record.reduction,
+             "of": record.of, "comment": "per kept forcing period, accumulated in the step loop"})
     coords = _grid_coords(plan)
     analysis_variables, analysis_coords = _analysis_template(plan, empty)
     variables.update(analysis_variables)
@@ -165,7 +174,7 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
         coords.update(series_coords)
     ds = xr.Dataset({k: xr.Variable(*v) for k, v in variables.items()},
                     coords={k: xr.Variable(*v) for k, v in coords.items()})
-    for name in _STATUS_OF:
+    for name in _STATUS_OF + tuple(r.name for r in model.records):
         if name in ds.data_vars:
             ds.variables[name].attrs["ancillary_variables"] = "status"
     ds.attrs.update(

@@ -65,6 +65,10 @@ def compute_chunk(plan: StudyPlan, chunk_id: int) -> tuple[dict[str, np.ndarray]
     }
     if solver.local_maxima_per_period:
         data["local_maxima"] = out.local_maxima.reshape(shape + out.local_maxima.shape[1:])
+    records = out.records
+    for record in plan.model.records:
+        if record.reduction != "local_maxima" or solver.local_maxima_per_period:
+            data[record.name] = records[record.name].reshape(shape + records[record.name].shape[1:])
     if plan.analysis.lyapunov:
         analysed = analyse_lanes(plan, params, solver, out, period)
         data.update({name: v.reshape(shape + v.shape[1:]) for name, v in analysed.items()})

@@ -118,8 +118,12 @@ def chunk_owners(group: zarr.Group, plan: StudyPlan, gridded: list[str]) -> list
     return owned
 
 
-def _gridded(group: zarr.Group) -> list[str]:
-    return [name for name in GRIDDED if name in group]
+def _gridded(group: zarr.Group, plan: StudyPlan) -> list[str]:
+    return [name for name in GRIDDED + tuple(r.name for r in plan.model.records) if name in group]
+
+
+def _finite_where_ok(plan: StudyPlan) -> tuple[str, ...]:
+    return FINITE_WHERE_OK + tuple(r.name for r in plan.model.records if r.reduction != "local_maxima")
 
 
 def missing_in_done(path: Path, plan: StudyPlan) -> list[int]:
@@ -128,7 +132,7 @@ def missing_in_done(path: Path, plan: StudyPlan) -> list[int]:
     group = zarr.open_group(str(path), mode="r")
     plan = with_store_chunking(plan, group)
     done = np.asarray(group[BOOKKEEPING]["done"][:], dtype=bool)
-    owned = chunk_owners(group, plan, _gridded(group))
+    owned = chunk_owners(group, plan, _gridded(group, plan))
     return [cid for cid in np.flatnonzero(done).tolist()
             if not all(chunk_file(path, name, group[name], index).is_file() for name, index in owned[cid])]
 
@@ -215,7 +219,7 @@ def verify_store(path: Path, plan: StudyPlan) -> Report:
     plan = with_store_chunking(plan, group)
     report.checksummed = all(any(isinstance(c, Crc32cCodec) for c in array.metadata.codecs)
                              for _, array in group.arrays())
-    gridded = _gridded(group)
+    gridded = _gridded(group, plan)
     coordinates = [name for name, _ in group.arrays() if name not in gridded and name not in SERIES]
     _check_coordinates(group, plan, coordinates, report)
     _decode_all(group, f"{BOOKKEEPING}/writes", report, chunk_of=lambda index: index[0])
@@ -230,11 +234,12 @@ def verify_store(path: Path, plan: StudyPlan) -> Report:
             report.missing_files += [f"{name}/{group[name].metadata.encode_chunk_key(index)}"
                                      for (name, index), here in zip(owned, present) if not here]
             continue
-        _check_done_chunk(group, chunk, owned, report)
+        _check_done_chunk(group, chunk, owned, _finite_where_ok(plan), report)
     return report
 
 
-def _check_done_chunk(group: zarr.Group, chunk, owned: list[tuple[str, tuple]], report: Report) -> None:
+def _check_done_chunk(group: zarr.Group, chunk, owned: list[tuple[str, tuple]], finite_where_ok: tuple[str, ...],
+                      report: Report) -> None:
     """Decode every zarr chunk a done grid chunk owns; count ok points with non-finite records."""
     finite = np.ones(chunk.shape, dtype=bool)
     status = None
@@ -245,7 +250,7 @@ def _check_done_chunk(group: zarr.Group, chunk, owned: list[tuple[str, tuple]], 
             intact = False
         elif name == "status":
             status = values
-        elif name in FINITE_WHERE_OK:
+        elif name in finite_where_ok:
             finite &= np.isfinite(values).all(axis=tuple(range(len(chunk.shape), values.ndim)))
     if not intact:
         return

@@ -8,8 +8,9 @@ row is unused (every model has a time-varying table).
 import numba
 import numpy as np
 
-from gearmodels.integrate import build_kernel
-from gearmodels.models.base import Model, ParamSet, State, scalar
+from gearmodels.models.base import Model, ParamSet, State, rows, scalar
+
+P = rows("sigma", "rho", "beta")
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -35,10 +36,12 @@ MODEL = Model(
                      scalar("beta", 8.0 / 3.0, "geometric factor"),
                      scalar("Omega", 2.0 * np.pi, "sampling frequency (period 2 pi / Omega)", lower=0.0,
                             lower_open=True))),
-    kernel=build_kernel(globals(), n_state=3, n_constants=3, n_tables=1),
+    rhs=rhs,
+    constant_rows=P,
+    constants=lambda lanes: {row: lanes[row] for row in P._fields},
+    table_rows=rows("unused"),
+    tables=lambda lanes, stages, start, end: {"unused": np.zeros(stages.shape)},
     switching_phases=lambda lanes: np.empty((0, lanes["Omega"].size)),
-    tables=lambda lanes, stages, start, end: np.zeros((stages.shape[0], 3, 1, stages.shape[2])),
-    constants=lambda lanes: np.stack([lanes["sigma"], lanes["rho"], lanes["beta"]]),
     # the infinity norm of the Jacobian over the attractor's box |x| <= 25, |y| <= 30, 0 <= z <= 55
     fastest_rate=lambda lanes: np.maximum(2.0 * lanes["sigma"], np.maximum(
         np.maximum(lanes["rho"], 55.0 - lanes["rho"]) + 26.0, 55.0 + lanes["beta"])),

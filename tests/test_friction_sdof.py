@@ -94,7 +94,7 @@ def test_friction_term_is_the_reduction_of_the_torsional_equations():
     tau = 2 * np.pi * phases / omega
     t = tau / omega_n
     x, v = 1.7, -0.4  # in contact: x > b
-    table = MODEL.tables(lanes, np.repeat(phases[:, None, None], 3, axis=1), phases[:, None], phases[:, None] + 1e-6)
+    table = MODEL.kernel_tables(lanes, np.repeat(phases[:, None, None], 3, axis=1), phases[:, None], phases[:, None] + 1e-6)
     k = table[:, 0, 0, 0]
     h = table[:, 0, 1, 0]
     model_acc = np.array([rhs((x, v), (xi,), (k[i], h[i], f_m + f_h * omega**2 *

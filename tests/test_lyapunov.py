@@ -10,7 +10,6 @@ from lorenz_model import MODEL as LORENZ
 from gearmodels import get_model
 from gearmodels.analysis.lyapunov import LyapunovSettings, largest_lyapunov_two_trajectory, lyapunov_spectrum
 from gearmodels.models import multi_clearance
-from gearmodels.models.base import coefficients_at
 
 SDOF = get_model("sdof")
 
@@ -22,8 +21,8 @@ def model_inputs(model, n_points, rng):
     random phases of random lanes."""
     lanes = model.lane_arrays({model.frequency: rng.uniform(0.5, 2.0, n_points)})
     phase = rng.uniform(0.0, 1.0, (1, n_points))
-    tables = coefficients_at(model.tables, lanes, phase)[:, 0, :]
-    constants = model.constants(lanes)
+    tables = model.coefficients(lanes, phase)[:, 0, :]
+    constants = model.kernel_constants(lanes)
     states = rng.normal(0.0, 2.0, (len(model.states), n_points))
     return states, constants, tables
 
@@ -34,7 +33,7 @@ def test_jacobian_matches_central_differences_of_rhs(name):
     rng = np.random.default_rng(4)
     states, constants, tables = model_inputs(model, 200, rng)
     n = states.shape[0]
-    rhs, jacobian, switching = (model.jacobian.py_func.__globals__["rhs"], model.jacobian, model.switching)
+    rhs, jacobian, switching = (model.rhs, model.jacobian, model.switching)
     checked = 0
     for y, p, c in zip(states.T, constants.T, tables.T):
         y, p, c = tuple(y), tuple(p), tuple(c)
@@ -88,7 +87,7 @@ def test_friction_sdof_spectrum_sums_to_the_mean_divergence():
     out = lyapunov_spectrum(model, params, GEAR_SETTINGS, np.zeros(2))
     lanes = model.lane_arrays(params)
     phase = np.repeat((np.arange(20000) / 20000)[:, None], 2, axis=1)
-    h = coefficients_at(model.tables, lanes, phase)[1]
+    h = model.coefficients(lanes, phase)[1]
     divergence = -2 * lanes["xi"] * (1 + h.mean(axis=0))
     assert abs(h).max() > 0.01  # friction on: the divergence differs from -2 xi
     assert out.exponents[0, 0] > 0.02

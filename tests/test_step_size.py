@@ -8,7 +8,7 @@ import zarr
 from conftest import run_cli
 
 from gearmodels.models import available_models, get_model
-from gearmodels.models.base import Model, coefficients_at
+from gearmodels.models.base import Model
 
 # the issue's reproduction: at Omega = 0.001, 256 steps per forcing period are 2.4 steps per
 # natural period of the contact mode, beyond RK4's stability limit
@@ -46,8 +46,8 @@ def test_a_model_without_fastest_rate_is_refused_naming_it():
     sdof = get_model("sdof")
     with pytest.raises(TypeError, match="model 'no_rate' does not declare fastest_rate"):
         Model(name="no_rate", description="", source="", states=sdof.states, params=sdof.params,
-              kernel=sdof.kernel, switching_phases=sdof.switching_phases, tables=sdof.tables,
-              constants=sdof.constants)
+              rhs=sdof.rhs, constant_rows=sdof.constant_rows, constants=sdof.constants,
+              table_rows=sdof.table_rows, tables=sdof.tables, switching_phases=sdof.switching_phases)
 
 
 def _position_states(model):
@@ -63,8 +63,8 @@ def jacobian_rate(model, lanes, n_phases=97):
     switches = np.where(np.isfinite(switches), switches, 0.0)
     phase = np.concatenate([np.repeat(np.linspace(0.0, 1.0, n_phases, endpoint=False)[:, None], n_lanes, axis=1),
                             np.mod(switches - 1e-8, 1.0), np.mod(switches + 1e-8, 1.0)])
-    tables = coefficients_at(model.tables, lanes, phase)  # (n_tv, P, L)
-    constants = model.constants(lanes)
+    tables = model.coefficients(lanes, phase)  # (n_tv, P, L)
+    constants = model.kernel_constants(lanes)
     positions = list(_position_states(model))
     n = len(model.states)
     rate = np.zeros(n_lanes)

@@ -22,12 +22,8 @@ Jacobian changes, which the one-sided Jacobians of the two partial steps account
 
 from __future__ import annotations
 
-import hashlib
-import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 
-import numba
 import numpy as np
 from scipy.optimize import brentq
 
@@ -35,136 +31,10 @@ from gearmodels.integrate import step_nodes
 
 #: Brent tolerances of the event time within a step (dimensionless time)
 _EVENT_XTOL, _EVENT_RTOL = 1e-15, 4.0 * np.finfo(float).eps
-#: relative distance from a switching surface at which the field of either side is read
-_SIDE_NUDGE = 1e-12
-#: relative distance onto its own side at which a step's stage on (or across) a surface is read
-_SIDE_OFFSET = 1e-14
 #: relative |g| below which a step's start counts as lying on the surface
 _ON_SURFACE = 1e-13
-#: steps (cycles, state units) of the central differences of a switching function
-_TIME_DELTA, _STATE_DELTA = 1e-6, 1e-4
-
-_SOURCE = """
-@_nb.njit(cache=True, nogil=True)
-def _orbit_on_sides_TAG(y, par, ct, sides):
-    # y moved onto the given side of every switching surface it lies on or across: the stages of
-    # a step that ends or starts on a surface then read the field and Jacobian of their own side
-    # (the distance is O(h^3) at the end of a step to an event, rounding at its restart)
-    z = y
-    g = switching(_orbit_state(z), par, ct)
-    for k in range(len(g)):
-        if g[k] * sides[k] <= 0.0:
-            g0 = switching(_orbit_state(z), par, ct)[k]
-            grad = _np.empty(z.shape[0])
-            for j in range(z.shape[0]):
-                e = z.copy()
-                e[j] += 1.0  # exact for the affine switching functions of the models
-                grad[j] = switching(_orbit_state(e), par, ct)[k] - g0
-            target = sides[k] * _SIDE_OFFSET * (1.0 + _np.abs(z).max())
-            z = z + (target - g0) * grad / (grad @ grad)
-    return z
-
-
-@_nb.njit(cache=True, nogil=True)
-def _orbit_deriv_TAG(y, Phi, P, c, sides, dy, dPhi):
-    par, ct = _orbit_constants(P), _orbit_tables(c)
-    yt = _orbit_state(_orbit_on_sides_TAG(y, par, ct, sides))
-    f = rhs(yt, par, ct)
-    J = jacobian(yt, par, ct)
-{deriv}
-
-
-@_nb.njit(cache=True, nogil=True)
-def orbit_step_TAG(y, Phi, P, c, h, sides, y_out, Phi_out):
-    k1, k2, k3, k4 = _np.empty_like(y), _np.empty_like(y), _np.empty_like(y), _np.empty_like(y)
-    K1, K2, K3, K4 = (_np.empty_like(Phi), _np.empty_like(Phi), _np.empty_like(Phi),
-                      _np.empty_like(Phi))
-    _orbit_deriv_TAG(y, Phi, P, c[0], sides, k1, K1)
-    _orbit_deriv_TAG(y + 0.5 * h * k1, Phi + 0.5 * h * K1, P, c[1], sides, k2, K2)
-    _orbit_deriv_TAG(y + 0.5 * h * k2, Phi + 0.5 * h * K2, P, c[1], sides, k3, K3)
-    _orbit_deriv_TAG(y + h * k3, Phi + h * K3, P, c[2], sides, k4, K4)
-    y_out[:] = y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-    Phi_out[:] = Phi + (h / 6.0) * (K1 + 2.0 * (K2 + K3) + K4)
-
-
-@_nb.njit(cache=True, nogil=True)
-def orbit_run_TAG(y, Phi, P, tv, dt, m_start, sides, bound):
-    # in place over steps m_start.. of one period; returns the first step at whose end a
-    # switching function left its side (y, Phi then at that step's start), -1 at the period's
-    # end, -2 when the state left the divergence bound
-    y1, Phi1 = _np.empty_like(y), _np.empty_like(Phi)
-    for m in range(m_start, dt.shape[0]):
-        orbit_step_TAG(y, Phi, P, tv[m], dt[m], sides, y1, Phi1)
-        g = switching(_orbit_state(y1), _orbit_constants(P), _orbit_tables(tv[m, 2]))
-        for k in range(len(g)):
-            if g[k] * sides[k] < 0.0:
-                return m
-        y[:] = y1
-        Phi[:] = Phi1
-        if not _np.all(_np.abs(y) <= bound):
-            return -2
-    return -1
-
-
-@_nb.njit(cache=True, nogil=True)
-def orbit_switching_TAG(y, P, c):
-    g = switching(_orbit_state(y), _orbit_constants(P), _orbit_tables(c))
-    out = _np.empty(len(g))
-    for k in range(len(g)):
-        out[k] = g[k]
-    return out
-
-
-@_nb.njit(cache=True, nogil=True)
-def orbit_rhs_TAG(y, P, c):
-    f = rhs(_orbit_state(y), _orbit_constants(P), _orbit_tables(c))
-    out = _np.empty(len(f))
-    for i in range(len(f)):
-        out[i] = f[i]
-    return out
-"""
-
-
-def _tuple_source(name: str, n: int) -> str:
-    items = "".join(f"a[{i}], " for i in range(n))
-    return f"\n@_inline\ndef {name}(a):\n    return ({items})\n"
-
-
-@dataclass(frozen=True)
-class _Compiled:
-    step: object
-    run: object
-    switching: object
-    rhs: object
-
-
-_COMPILED: dict[str, _Compiled] = {}
-
-
-def _compiled(model, n_constants: int, n_tables: int) -> _Compiled:
-    """The orbit integrator's compiled functions, built into the model module's namespace (as the
-    lane kernel is) so that ``rhs``, ``jacobian`` and ``switching`` inline and numba caches them."""
-    if model.name in _COMPILED:
-        return _COMPILED[model.name]
-    if model.jacobian is None or model.switching is None:
-        raise ValueError(f"model {model.name!r} declares no jacobian or no switching functions: "
-                         "periodic orbits need both")
-    namespace = sys.modules[model.switching.__module__].__dict__
-    n = len(model.states)
-    deriv = "\n".join([f"    dy[{i}] = f[{i}]" for i in range(n)]
-                      + [f"    dPhi[{i}] = " + " + ".join(f"J[{i * n + j}] * Phi[{j}]" for j in range(n))
-                         for i in range(n)])
-    tag = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
-    source = (_tuple_source("_orbit_state", n) + _tuple_source("_orbit_constants", n_constants)
-              + _tuple_source("_orbit_tables", n_tables)
-              + _SOURCE.replace("{deriv}", deriv).replace("_TAG", "_" + tag))
-    namespace.update(_nb=numba, _np=np, _inline=numba.njit(cache=True, nogil=True, inline="always"),
-                     _SIDE_OFFSET=_SIDE_OFFSET)
-    exec(compile(source, namespace["__file__"], "exec"), namespace)
-    compiled = _Compiled(*(namespace[f"orbit_{kind}_{tag}"] for kind in ("step", "run", "switching", "rhs")))
-    _COMPILED[model.name] = compiled
-    return compiled
-
+#: step (cycles) of the time difference of a switching function at a crossing
+_TIME_DELTA = 1e-6
 
 @dataclass(frozen=True)
 class Event:
@@ -211,17 +81,19 @@ class Flow:
         start, end = nodes[:-1], nodes[1:]
         self.dt = np.ascontiguousarray((end - start)[:, 0] * self.period)
         stages = np.stack([start, 0.5 * (start + end), end], axis=1)
-        self.tv = np.ascontiguousarray(model.tables(self.lanes, stages, start, end)[..., 0])
-        self.P = np.ascontiguousarray(model.constants(self.lanes)[:, 0], dtype=float)
+        self.tv = np.ascontiguousarray(model.kernel_tables(self.lanes, stages, start, end)[..., 0])
+        self.P = np.ascontiguousarray(model.kernel_constants(self.lanes)[:, 0])
         self.n_state = len(model.states)
-        self._fn = _compiled(model, self.P.size, self.tv.shape[-1])
+        if model.switching is None:
+            raise ValueError(f"model {model.name!r} declares no switching functions: periodic orbits need them")
+        self._fn = model.kernels.orbit
 
     # --- pieces evaluated away from the step grid -------------------------------------------
     def _stage_tables(self, s0: float, s1: float) -> np.ndarray:
         """The coefficients at the three RK4 stages of a step from phase ``s0`` to ``s1`` (cycles)."""
         start, end = np.array([[s0]]), np.array([[s1]])
         stages = np.stack([start, 0.5 * (start + end), end], axis=1)
-        return np.ascontiguousarray(self.model.tables(self.lanes, stages, start, end)[0, :, :, 0])
+        return np.ascontiguousarray(self.model.kernel_tables(self.lanes, stages, start, end)[0, :, :, 0])
 
     def _partial_step(self, y, Phi, s0: float, sigma: float, sides):
         """RK4 step of length ``sigma`` (dimensionless time) from phase ``s0``, its stages read on
@@ -236,20 +108,10 @@ class Flow:
 
     def _saltation(self, y, s: float, surface: int, old_side: float) -> np.ndarray:
         """The saltation matrix of a crossing of ``surface`` at phase ``s`` in state ``y``."""
-        n_state = self.n_state
-        c = self._stage_tables(s, s)[0]
-        grad = np.empty(n_state)
-        for j in range(n_state):
-            e = np.zeros(n_state)
-            e[j] = _STATE_DELTA
-            grad[j] = (self._g(y + e, c)[surface] - self._g(y - e, c)[surface]) / (2.0 * _STATE_DELTA)
-        g_tau = (self._g(y, self._stage_tables(s + _TIME_DELTA, s + _TIME_DELTA)[0])[surface]
-                 - self._g(y, self._stage_tables(s - _TIME_DELTA, s - _TIME_DELTA)[0])[surface]) / (
-                     2.0 * _TIME_DELTA * self.period)
-        nudge = _SIDE_NUDGE * (1.0 + np.abs(y).max()) * grad / np.linalg.norm(grad)
-        f_before = self._fn.rhs(y + old_side * nudge, self.P, c)
-        f_after = self._fn.rhs(y - old_side * nudge, self.P, c)
-        return np.eye(n_state) + np.outer(f_after - f_before, grad) / (grad @ f_before + g_tau)
+        def at(phase):
+            return self._stage_tables(phase, phase)[0]
+        return self._fn.saltation(y, self.P, at(s), at(s - _TIME_DELTA), at(s + _TIME_DELTA),
+                                  2.0 * _TIME_DELTA * self.period, surface, old_side)
 
     def _event_step(self, m: int, y, Phi, sides, phase0: float, events: list):
         """Step ``m`` through its crossings; ``y``, ``Phi`` and ``sides`` are updated in place."""

@@ -39,18 +39,14 @@ def integrate_lines(model, params: dict, settings: RK4Settings, initial_state: n
         raise ValueError(f"order must be (steps, lines) holding every lane 0..{n_lanes - 1} once")
     if order.shape[0] == 1:
         return integrate_lanes(model, params, settings, initial, series_lanes)
-    out = Response.empty(n_lanes, n_state, settings, len(series_lanes))
+    out = Response.empty(model, n_lanes, settings, len(series_lanes))
     slot_of_lane = {int(lane): slot for slot, lane in enumerate(series_lanes)}
     state = initial[:, order[0]]
     for k, step in enumerate(order):
         picked = {name: v[step] if isinstance(v, np.ndarray) else v for name, v in params.items()}
         here = [j for j, lane in enumerate(step) if int(lane) in slot_of_lane]
         part = integrate_lanes(model, picked, settings, state, series_lanes=here)
-        out.poincare[step] = part.poincare
-        out.x_max[step] = part.x_max
-        out.x_min[step] = part.x_min
-        out.local_maxima[step] = part.local_maxima
-        out.status[step] = part.status
+        out.take(step, part)
         for i, j in enumerate(here):
             out.series[slot_of_lane[int(step[j])]] = part.series[i]
         if k + 1 < len(order):

@@ -1,19 +1,21 @@
 """The one interface every gear model implements.
 
-A model is a plain description: its states, its parameters (defaults and ranges), the compiled
-right-hand side (through its kernel), three NumPy functions that prepare the kernel's inputs
-from per-lane parameter arrays and the outputs (e.g. the dynamic mesh force) it derives from a
-state. Everything downstream (integrator, pipeline, store, figures) works from this description
-alone.
+A model is a plain description: its states, its parameters (defaults and ranges), its right-hand
+side (and optionally Jacobian and switching functions) as numba functions of one lane, the NumPy
+functions that prepare their inputs from per-lane parameter arrays, by named rows, and the outputs
+(e.g. the dynamic mesh force) it derives from a state. Everything downstream (kernels, solvers,
+pipeline, store, figures) works from this description alone.
 """
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
 
+from gearmodels.kernels.rk4 import GROUP_COLUMNS, REDUCTION_COLUMNS, SUBJECT
 from gearmodels.params import Choice, Harmonics, Param, ParameterError, ParamSet, State
 
 
@@ -30,8 +32,54 @@ class Output:
     units: str = "1"
 
 
-def coefficients_at(tables: Callable, lanes: dict, phase: np.ndarray) -> np.ndarray:
-    """A model's time-varying table at ``phase`` (cycles, shape ``(..., L)``), ``(n_tv, *phase.shape)``.
+#: the per-period reductions a :class:`Record` may declare
+REDUCTIONS = tuple(REDUCTION_COLUMNS)
+
+
+@dataclass(frozen=True)
+class Record:
+    """A reduction over every kept forcing period of a state or a model quantity (``of``: a state
+    name or a row of the model's ``quantity_rows``), accumulated in the compiled step loop and
+    stored per grid point and kept period.
+
+    ``max``/``min``: the extreme, refined inside the step by the cubic Hermite interpolant where the
+    rate changes sign; ``local_maxima``: those refined maxima in order (as many as the solver's
+    ``max_local_maxima``); ``fraction``: the fraction of the period with the subject positive, its
+    crossing times refined by the Hermite root; ``onsets``: its upward zero crossings;
+    ``sign_changes``: all its zero crossings; ``integral``: its integral over the period (tau),
+    Hermite quadrature. Crossings are counted once per step (two inside one step count as none).
+    """
+
+    name: str
+    reduction: str
+    of: str
+    long_name: str
+    units: str = "1"
+
+
+@dataclass(frozen=True)
+class RecordPlan:
+    """Which records one kernel call accumulates, as the kernel takes them: ``groups`` ``(G, 8)``
+    (one row per subject, see :mod:`gearmodels.kernels.rk4`), the names of the scalar records in
+    the order of their output columns and of the local-maxima records."""
+
+    groups: np.ndarray
+    scalar: tuple[Record, ...]
+    peaks: tuple[Record, ...]
+
+
+def rows(*names: str) -> tuple:
+    """Named row indices of a model's constant or table arrays: ``rows("k", "f").f == 1``.
+
+    The names are declared once; the model's ``constants``/``tables`` return their values by name
+    and its numba functions index the rows by these attributes (a global namedtuple is a
+    compile-time constant to numba), so no index can drift from the order of the arrays.
+    """
+    return namedtuple("Rows", names)(*range(len(names)))
+
+
+def coefficients_at(tables: Callable, lanes: dict, phase: np.ndarray) -> dict[str, np.ndarray]:
+    """A model's time-varying table rows at ``phase`` (cycles, shape ``(..., L)``), each of ``phase.shape``.
 
     Read as the first stage of a short step starting at ``phase``: a wave that is piecewise
     constant in time takes its value after a switch at ``phase``, as the integrator's next step does.
@@ -39,43 +87,67 @@ def coefficients_at(tables: Callable, lanes: dict, phase: np.ndarray) -> np.ndar
     start = phase.reshape(-1, phase.shape[-1])
     end = start + _AFTER_SWITCH
     stages = np.stack([start, 0.5 * (start + end), end], axis=1)
-    first_stage = tables(lanes, stages, start, end)[:, 0]  # (M, n_tv, L)
-    return np.moveaxis(first_stage, 1, 0).reshape((-1,) + phase.shape)
+    return {row: values[:, 0].reshape(phase.shape) for row, values in tables(lanes, stages, start, end).items()}
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """The compile-time sizes of a model's kernels, derived from its declarations."""
+
+    states: int
+    constants: int
+    tables: int
+    quantities: int
+
+
+class ModelError(TypeError):
+    """A model whose functions or arrays do not match its declarations (names the model and the size)."""
 
 
 @dataclass(frozen=True)
 class Model:
-    """A gear model as the integrator and the pipeline see it.
+    """A gear model as the solvers and the pipeline see it.
 
-    * ``kernel``: the compiled RK4 lane kernel (see ``gearmodels.integrate.build_kernel``).
-    * ``switching_phases(lanes) -> (S, L)``: phases (cycles) where a time-varying coefficient
-      jumps, NaN-padded; step nodes are placed on them.
-    * ``tables(lanes, stages, start, end) -> (M, 3, n_tv, L)``: time-varying coefficients at the
-      three RK4 stage phases of every step (``stages`` is ``(M, 3, L)``; ``start``/``end`` bound
-      each step, for piecewise-constant waves that must be read inside the step).
-    * ``constants(lanes) -> (n_p, L)``: the constant parameters the right-hand side reads.
-    * ``cross_check(lanes)``: raises ParameterError for inconsistent combinations.
-    * ``derive(lanes)``: fills derived parameters (e.g. the mean load from a force ratio).
+    Numba functions of one lane, on tuples ``y`` (the states), ``p`` (the constant rows) and ``c``
+    (the table rows at the current instant); declare them ``inline="always"`` and keep them
+    branch-free (min/max and conditional expressions become selects) so the lane loops vectorise:
+
+    * ``rhs(y, p, c) -> dy``: the ``n_state`` derivatives.
+    * ``jacobian(y, p, c)``: optional, the ``n_state * n_state`` entries ``d rhs_i / d y_j``
+      row-major; at a kink the one-sided value of the side the state is on (strict ``x > b``,
+      ``x < -b``). Without one the kernels difference ``rhs`` (:data:`gearmodels.kernels.FD_STEP`).
+    * ``switching(y, p, c)``: optional, the state-dependent switching functions ``g_k`` whose zero
+      sets are where the field or its Jacobian is non-smooth (e.g. ``x - b(tau)``, ``x + b(tau)``);
+      event-located integration stops on them. Time-only switches are ``switching_phases``.
+
+    NumPy functions of per-lane parameter arrays ``lanes`` (see :meth:`lane_arrays`):
+
+    * ``constant_rows``, ``table_rows``: the row names (:func:`rows`) of ``p`` and ``c``.
+    * ``constants(lanes) -> {row: (L,)}``: the constant rows.
+    * ``tables(lanes, stages, start, end) -> {row: (M, 3, L)}``: the time-varying rows at the three
+      RK4 stage phases of every step (``stages`` is ``(M, 3, L)``; ``start``/``end`` bound each
+      step, for piecewise-constant waves that must be read inside the step).
+    * ``switching_phases(lanes) -> (S, L)``: phases (cycles) where a table row jumps, NaN-padded;
+      step nodes are placed on them.
     * ``fastest_rate(lanes)``: required; per lane, an upper bound of the largest ``|lambda|`` (per
       unit of dimensionless time) of the model's Jacobian over every state (each side of every
-      contact) and the whole mesh cycle (stiffness, damping and any other time-varying
-      coefficient at its worst), so that a step beyond RK4's stability or accuracy limit is
-      refused before any work (``gearmodels.integrate.steps_needed``).
+      contact) and the whole mesh cycle, so that a step beyond the solver's stability or accuracy
+      limit is refused before any work (``gearmodels.integrate.steps_needed``).
+    * ``cross_check(lanes)``: raises ParameterError for inconsistent combinations.
+    * ``derive(lanes)``: fills derived parameters (e.g. the mean load from a force ratio).
     * ``cycle_curves(lanes, phase)``: optional; the model's time-varying coefficients over one mesh
       cycle for figures, ``{panel title: {line label: values (n_phase, L)}}`` at ``phase`` (cycles).
     * ``outputs``: the quantities ``output_values(lanes, y, phase) -> {name: array of phase.shape}``
       returns, the first one the dynamic mesh force. ``y`` is ``(n_state, *phase.shape)``, lanes on
       the last axis, and ``phase`` the mesh-cycle phase (cycles) of every sample; evaluated in NumPy
       from the model's own coefficients (see :func:`coefficients_at`), after a switch at ``phase``.
-    * ``jacobian(y, p, c) -> tuple``: optional numba function (arguments as ``rhs``), the
-      ``n_state * n_state`` entries ``d rhs_i / d y_j`` row-major; at a kink of the backlash
-      function the one-sided value of the side the state is on (strict ``x > b``, ``x < -b``).
-    * ``switching(y, p, c) -> tuple``: optional numba function (arguments as ``rhs``), the
-      state-dependent switching functions ``g_k(y, tau)`` whose zero sets are where the vector
-      field or its Jacobian is non-smooth (e.g. ``x - b(tau)``, ``x + b(tau)``); event-located
-      integration (``gearmodels.analysis.orbits``) stops on them. Time-only switches are ``switching_phases``.
     * ``field_jumps``: True when the vector field itself jumps on a switching surface (contact-only
       damping), so the variational equations need saltation matrices there.
+    * ``observable``: the state whose per-period extremes (``x_max``, ``x_min``) and local maxima
+      every model records, and ``rate`` the state that is its rate (phase portraits).
+    * ``quantity_rows``, ``quantities(y, p, c)``: optional, named quantities of one lane (numba, like
+      ``rhs``) that ``records`` may reduce besides the states.
+    * ``records``: the model's own per-period :class:`Record` s, besides the observable's.
     """
 
     name: str
@@ -83,10 +155,12 @@ class Model:
     source: str
     states: tuple[State, ...]
     params: ParamSet
-    kernel: Callable
-    switching_phases: Callable
-    tables: Callable
+    rhs: Callable
+    constant_rows: tuple
     constants: Callable
+    table_rows: tuple
+    tables: Callable
+    switching_phases: Callable
     fastest_rate: Callable | None = None
     frequency: str = "Omega"
     observable: int = 0
@@ -99,12 +173,97 @@ class Model:
     jacobian: Callable | None = None
     switching: Callable | None = None
     field_jumps: bool = False
+    quantity_rows: tuple = ()
+    quantities: Callable | None = None
+    records: tuple[Record, ...] = ()
 
     def __post_init__(self):
         # every step is checked against the model's fastest mode: a model cannot opt out
         if not callable(self.fastest_rate):
-            raise TypeError(f"model {self.name!r} does not declare fastest_rate(lanes): every model must "
-                            "bound the largest |lambda| of its Jacobian (gearmodels.models.base.Model)")
+            raise ModelError(f"model {self.name!r} does not declare fastest_rate(lanes): every model must "
+                             "bound the largest |lambda| of its Jacobian (gearmodels.models.base.Model)")
+
+    def record_plan(self, max_local_maxima: int = 0) -> RecordPlan:
+        """The records of a kernel call: the observable's maximum and minimum (``x_max``, ``x_min``),
+        its local maxima when ``max_local_maxima > 0``, and the model's own ``records``."""
+        observable = self.states[self.observable].name
+        records = (Record("x_max", "max", observable, "per-period maximum of the observable"),
+                   Record("x_min", "min", observable, "per-period minimum of the observable"),
+                   *((Record("local_maxima", "local_maxima", observable, "local maxima of the observable"),)
+                     if max_local_maxima else ()),
+                   *self.records)
+        subjects = self.state_names + tuple(self.quantity_rows._fields if self.quantity_rows else ())
+        groups: dict[str, np.ndarray] = {}
+        scalar, peaks = [], []
+        for record in records:
+            if record.reduction not in REDUCTIONS or record.of not in subjects:
+                raise ModelError(f"model {self.name!r}: record {record.name!r} = {record.reduction} of {record.of!r}: "
+                                 f"allowed a reduction in {', '.join(REDUCTIONS)} of one of {', '.join(subjects)}")
+            row = groups.setdefault(record.of, np.full(GROUP_COLUMNS, -1, dtype=np.int64))
+            row[SUBJECT] = subjects.index(record.of)
+            column = REDUCTION_COLUMNS[record.reduction]
+            if row[column] >= 0:
+                raise ModelError(f"model {self.name!r}: record {record.name!r} repeats the {record.reduction} "
+                                 f"of {record.of!r}")
+            target = peaks if record.reduction == "local_maxima" else scalar
+            row[column] = len(target)
+            target.append(record)
+        names = [r.name for r in records]
+        if len(set(names)) < len(names):
+            raise ModelError(f"model {self.name!r}: record names repeat: {', '.join(names)}")
+        table = np.array(list(groups.values()), dtype=np.int64).reshape(-1, GROUP_COLUMNS)
+        return RecordPlan(table, tuple(scalar), tuple(peaks))
+
+    @property
+    def sizes(self) -> Sizes:
+        return Sizes(len(self.states), len(self.constant_rows), len(self.table_rows), len(self.quantity_rows))
+
+    @property
+    def kernels(self):
+        """The model's compiled kernels (:func:`gearmodels.kernels.model_kernels`)."""
+        from gearmodels.kernels import model_kernels
+        return model_kernels(self)
+
+    def check_functions(self) -> Sizes:
+        """The kernel sizes, once ``rhs``, ``jacobian`` and ``switching`` are checked to return as
+        many values as the declarations say (evaluated as Python on a sample point)."""
+        sizes = self.sizes
+        y, p, c = (1.0,) * sizes.states, (0.5,) * sizes.constants, (0.25,) * sizes.tables
+        expected = {"rhs": sizes.states, "jacobian": sizes.states**2, "quantities": sizes.quantities}
+        for kind, size in expected.items():
+            function = getattr(self, kind)
+            if function is None:
+                continue
+            got = len(getattr(function, "py_func", function)(y, p, c))
+            if got != size:
+                raise ModelError(f"model {self.name!r}: {kind} returns {got} values, its declarations "
+                                 f"({sizes.states} states, {sizes.quantities} quantity rows) need {size}")
+        return sizes
+
+    def _stacked(self, kind: str, declared: tuple, given: dict, shape: tuple, axis: int) -> np.ndarray:
+        names = tuple(declared._fields)
+        if set(given) != set(names):
+            raise ModelError(f"model {self.name!r}: {kind}() returned rows {', '.join(given)}; "
+                             f"declared {len(names)}: {', '.join(names)}")
+        for row in names:
+            if np.shape(given[row]) != shape:
+                raise ModelError(f"model {self.name!r}: {kind}() row {row!r} has shape {np.shape(given[row])}, "
+                                 f"allowed {shape}")
+        return np.ascontiguousarray(np.stack([given[row] for row in names], axis=axis), dtype=float)
+
+    def kernel_constants(self, lanes: dict) -> np.ndarray:
+        """The constant rows as the kernels take them, ``(n_constants, L)``."""
+        n_lanes = lanes[self.frequency].shape[0]
+        return self._stacked("constants", self.constant_rows, self.constants(lanes), (n_lanes,), 0)
+
+    def kernel_tables(self, lanes: dict, stages: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+        """The table rows as the kernels take them, ``(M, 3, n_tables, L)``."""
+        return self._stacked("tables", self.table_rows, self.tables(lanes, stages, start, end), stages.shape, 2)
+
+    def coefficients(self, lanes: dict, phase: np.ndarray) -> np.ndarray:
+        """The table rows at ``phase`` (see :func:`coefficients_at`), ``(n_tables, *phase.shape)``."""
+        at = coefficients_at(self.tables, lanes, phase)
+        return np.stack([at[row] for row in self.table_rows._fields])
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -189,5 +348,5 @@ def scalar(name, default, long_name, units="1", **bounds) -> Param:
     return Param(name=name, default=default, long_name=long_name, units=units, **bounds)
 
 
-__all__ = ["Model", "Output", "coefficients_at", "distinct_lanes", "oscillator_rate", "scalar", "Param", "Choice",
+__all__ = ["Model", "ModelError", "Output", "Record", "RecordPlan", "REDUCTIONS", "Sizes", "coefficients_at", "rows", "distinct_lanes", "oscillator_rate", "scalar", "Param", "Choice",
            "Harmonics", "State", "ParamSet", "ParameterError"]

@@ -28,33 +28,33 @@ from gearmodels.physics.backlash import (BACKLASH_ALPHA, backlash_function, clea
                                 time_varying_backlash)
 from gearmodels.physics.friction import buckingham_mu, friction_arm
 from gearmodels.physics.geometry import SpurGear, SpurPair, equivalent_mass
-from gearmodels.integrate import build_kernel
 from gearmodels.physics.mesh_stiffness import mesh_stiffness, mesh_stiffness_wave
 from gearmodels.models.base import (Choice, Model, Output, ParameterError, ParamSet, State, coefficients_at,
-                                    oscillator_rate, scalar)
+                                    oscillator_rate, rows, scalar)
 
-_XI = 0  # row of the constant-parameter matrix
-_K, _H, _F, _B = 0, 1, 2, 3  # rows of the time-varying table
+P = rows("xi")
+# the time-varying rows: mesh stiffness, friction term h, excitation force, half backlash
+C = rows("stiffness", "friction", "force", "backlash")
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def rhs(y, p, c):
     x, v = y
-    b = c[_B]
+    b = c[C.backlash]
     elastic = x - max(-b, min(x, b))
-    return v, c[_F] - (1.0 + c[_H]) * (2.0 * p[_XI] * v + c[_K] * elastic)
+    return v, c[C.force] - (1.0 + c[C.friction]) * (2.0 * p[P.xi] * v + c[C.stiffness] * elastic)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def jacobian(y, p, c):
-    contact = 1.0 if abs(y[0]) > c[_B] else 0.0
-    scale = 1.0 + c[_H]
-    return 0.0, 1.0, -scale * c[_K] * contact, -scale * 2.0 * p[_XI]
+    contact = 1.0 if abs(y[0]) > c[C.backlash] else 0.0
+    scale = 1.0 + c[C.friction]
+    return 0.0, 1.0, -scale * c[C.stiffness] * contact, -scale * 2.0 * p[P.xi]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def switching(y, p, c):
-    return clearance_surfaces(y[0], c[_B])
+    return clearance_surfaces(y[0], c[C.backlash])
 
 
 GEOMETRY = ("teeth_pinion", "teeth_gear", "module", "pressure_angle", "face_width", "youngs_modulus",
@@ -138,8 +138,8 @@ def switching_phases(lanes):
 
 
 def tables(lanes, stages, start, end):
-    n_steps, _, n_lanes = stages.shape
-    tv = np.empty((n_steps, 3, 4, n_lanes))
+    n_steps = stages.shape[0]
+    k, friction = np.empty(stages.shape), np.empty(stages.shape)
     # each step sees its own side of a jump: stage phases at the nodes are read just inside the step
     inside = np.clip(stages, start[:, None, :] + 1e-12, np.maximum(end[:, None, :] - 1e-12, start[:, None, :]))
     for g, index in _groups(lanes):
@@ -148,7 +148,7 @@ def tables(lanes, stages, start, end):
         # the potential-energy stiffness and friction are evaluated once per distinct phase
         distinct, where = np.unique(inside[:, :, index], return_inverse=True)
         where = where.reshape(n_steps, 3, index.size)
-        tv[:, :, _K, index] = mesh_stiffness_wave(pair, g["youngs_modulus"], g["poisson_ratio"])(distinct)[where]
+        k[:, :, index] = mesh_stiffness_wave(pair, g["youngs_modulus"], g["poisson_ratio"])(distinct)[where]
         pinion_speed = lanes["Omega"][index] * omega_n / g["teeth_pinion"]
         on = lanes["friction"][index] == "buckingham"
         h = np.zeros((n_steps, 3, index.size))
@@ -156,15 +156,15 @@ def tables(lanes, stages, start, end):
             h_distinct = friction_term(g, pair, distinct[:, None], pinion_speed[on])  # (phase, lane)
             h[..., on] = np.take_along_axis(h_distinct, where[..., on].reshape(-1, on.sum()), axis=0).reshape(
                 n_steps, 3, on.sum())
-        tv[:, :, _H, index] = h
+        friction[:, :, index] = h
     omega = lanes["Omega"]
-    tv[:, :, _F] = lanes["f_m"] + lanes["f_h"] * omega**2 * np.sin(2.0 * np.pi * stages)
-    tv[:, :, _B] = time_varying_backlash(lanes["b"], lanes["backlash_alpha"], stages)
-    return tv
+    return {"stiffness": k, "friction": friction,
+            "force": lanes["f_m"] + lanes["f_h"] * omega**2 * np.sin(2.0 * np.pi * stages),
+            "backlash": time_varying_backlash(lanes["b"], lanes["backlash_alpha"], stages)}
 
 
 def constants(lanes):
-    return lanes["xi"][None, :]
+    return {"xi": lanes["xi"]}
 
 
 #: uniform phases (per cycle) at which :func:`fastest_rate` samples k(tau) and h(tau), besides both
@@ -206,9 +206,9 @@ OUTPUTS = (
 def output_values(lanes, y, phase):
     x, v = y
     c = coefficients_at(tables, lanes, phase)
-    mesh = c[_K] * backlash_function(x, c[_B]) + 2.0 * lanes["xi"] * v
-    return {"mesh_force": mesh, "friction_term": c[_H], "friction_force": c[_H] * mesh,
-            "mesh_contact": contact_state(x, c[_B])}
+    mesh = c["stiffness"] * backlash_function(x, c["backlash"]) + 2.0 * lanes["xi"] * v
+    return {"mesh_force": mesh, "friction_term": c["friction"], "friction_force": c["friction"] * mesh,
+            "mesh_contact": contact_state(x, c["backlash"])}
 
 
 def cycle_curves(lanes, phase):
@@ -240,10 +240,12 @@ MODEL = Model(
     states=(State("x", "dimensionless dynamic transmission error X / b_0"),
             State("v", "dimensionless dynamic transmission error rate")),
     params=PARAMS,
-    kernel=build_kernel(globals(), n_state=2, n_constants=1, n_tables=4),
-    switching_phases=switching_phases,
-    tables=tables,
+    rhs=rhs,
+    constant_rows=P,
     constants=constants,
+    table_rows=C,
+    tables=tables,
+    switching_phases=switching_phases,
     fastest_rate=fastest_rate,
     cross_check=cross_check,
     cycle_curves=cycle_curves,

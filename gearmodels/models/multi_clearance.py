@@ -25,8 +25,7 @@ from gearmodels.physics.backlash import (BACKLASH_ALPHA, backlash_function, clea
                                 time_varying_backlash)
 from gearmodels.physics.excitation import LOAD_PARAMS, apply_force_ratio, transmission_error_force
 from gearmodels.physics.geometry import equivalent_mass
-from gearmodels.integrate import build_kernel
-from gearmodels.models.base import Model, Output, ParamSet, State, coefficients_at, distinct_lanes, scalar
+from gearmodels.models.base import Model, Output, ParamSet, State, coefficients_at, distinct_lanes, rows, scalar
 from gearmodels.physics.stiffness import FOURIER_HARMONICS, check_fourier_harmonics, lanes_fourier_stiffness
 
 # Table 1 of seed 003 (module and masses are lost in print): base radius 40 mm, pressure angle
@@ -34,34 +33,35 @@ from gearmodels.physics.stiffness import FOURIER_HARMONICS, check_fourier_harmon
 _INERTIA, _BASE_RADIUS, _PRESSURE_ANGLE = 8e-4, 0.040, np.radians(20.0)
 _MASS = 2.0 * _INERTIA / (_BASE_RADIUS / np.cos(_PRESSURE_ANGLE))**2  # 0.883 kg
 
-# rows of the constant-parameter matrix
-_MU1, _MU2, _XI_M, _W1SQ, _W2SQ, _C1, _C2, _B1, _B2, _F1, _F2 = range(11)
-# rows of the time-varying table: stiffness k(tau), torsional excitation, half backlash b(tau)
-_K, _F, _B = 0, 1, 2
+# the constant rows: the dimensionless groups of derive(), the bearing clearances and preloads
+P = rows("mass_ratio_1", "mass_ratio_2", "xi_mesh", "support_w1_sq", "support_w2_sq", "support_c1", "support_c2",
+         "b1", "b2", "f1", "f2")
+# the time-varying rows: stiffness k(tau), torsional excitation, half backlash b(tau)
+C = rows("stiffness", "force", "backlash")
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def rhs(y, p, c):
     x, v, x1, v1, x2, v2 = y
-    b, b1, b2 = c[_B], p[_B1], p[_B2]
+    b, b1, b2 = c[C.backlash], p[P.b1], p[P.b2]
     # backlash functions for clearances >= 0 as selects, exact
-    mesh = c[_K] * (x - max(-b, min(x, b))) + 2.0 * p[_XI_M] * v
-    support1 = p[_W1SQ] * (x1 - max(-b1, min(x1, b1))) + p[_C1] * v1
-    support2 = p[_W2SQ] * (x2 - max(-b2, min(x2, b2))) + p[_C2] * v2
-    a1 = p[_F1] - p[_MU1] * mesh - support1
-    a2 = p[_F2] + p[_MU2] * mesh - support2
-    return v, c[_F] - mesh + a1 - a2, v1, a1, v2, a2
+    mesh = c[C.stiffness] * (x - max(-b, min(x, b))) + 2.0 * p[P.xi_mesh] * v
+    support1 = p[P.support_w1_sq] * (x1 - max(-b1, min(x1, b1))) + p[P.support_c1] * v1
+    support2 = p[P.support_w2_sq] * (x2 - max(-b2, min(x2, b2))) + p[P.support_c2] * v2
+    a1 = p[P.f1] - p[P.mass_ratio_1] * mesh - support1
+    a2 = p[P.f2] + p[P.mass_ratio_2] * mesh - support2
+    return v, c[C.force] - mesh + a1 - a2, v1, a1, v2, a2
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def jacobian(y, p, c):
     x, v, x1, v1, x2, v2 = y
     # slopes of the three backlash functions: 1 in contact, 0 inside the clearance
-    km = c[_K] * (1.0 if abs(x) > c[_B] else 0.0)
-    k1 = p[_W1SQ] * (1.0 if abs(x1) > p[_B1] else 0.0)
-    k2 = p[_W2SQ] * (1.0 if abs(x2) > p[_B2] else 0.0)
-    cm = 2.0 * p[_XI_M]
-    mu1, mu2, c1, c2 = p[_MU1], p[_MU2], p[_C1], p[_C2]
+    km = c[C.stiffness] * (1.0 if abs(x) > c[C.backlash] else 0.0)
+    k1 = p[P.support_w1_sq] * (1.0 if abs(x1) > p[P.b1] else 0.0)
+    k2 = p[P.support_w2_sq] * (1.0 if abs(x2) > p[P.b2] else 0.0)
+    cm = 2.0 * p[P.xi_mesh]
+    mu1, mu2, c1, c2 = p[P.mass_ratio_1], p[P.mass_ratio_2], p[P.support_c1], p[P.support_c2]
     # rows of d(a1)/dy and d(a2)/dy, y = (x, v, x1, v1, x2, v2)
     a1 = (-mu1 * km, -mu1 * cm, -k1, -c1, 0.0, 0.0)
     a2 = (mu2 * km, mu2 * cm, 0.0, 0.0, -k2, -c2)
@@ -76,8 +76,8 @@ def jacobian(y, p, c):
 @numba.njit(cache=True, nogil=True, inline="always")
 def switching(y, p, c):
     # the gear backlash and both bearing clearances
-    return (clearance_surfaces(y[0], c[_B]) + clearance_surfaces(y[2], p[_B1])
-            + clearance_surfaces(y[4], p[_B2]))
+    return (clearance_surfaces(y[0], c[C.backlash]) + clearance_surfaces(y[2], p[P.b1])
+            + clearance_surfaces(y[4], p[P.b2]))
 
 
 PARAMS = ParamSet((
@@ -177,19 +177,14 @@ def switching_phases(lanes):
 
 
 def tables(lanes, stages, start, end):
-    n_steps, _, n_lanes = stages.shape
-    tv = np.empty((n_steps, 3, 3, n_lanes))
-    tv[:, :, _K] = lanes_fourier_stiffness(lanes, stages)
-    tv[:, :, _F] = (transmission_error_force(lanes, stages)
-                    + lanes["f_a"] * np.cos(2.0 * np.pi * stages + lanes["phi_a"]))
-    tv[:, :, _B] = time_varying_backlash(lanes["b"], lanes["backlash_alpha"], stages)
-    return tv
+    return {"stiffness": lanes_fourier_stiffness(lanes, stages),
+            "force": (transmission_error_force(lanes, stages)
+                      + lanes["f_a"] * np.cos(2.0 * np.pi * stages + lanes["phi_a"])),
+            "backlash": time_varying_backlash(lanes["b"], lanes["backlash_alpha"], stages)}
 
 
 def constants(lanes):
-    return np.stack([lanes["mass_ratio_1"], lanes["mass_ratio_2"], lanes["xi_mesh"],
-                     lanes["support_w1_sq"], lanes["support_w2_sq"], lanes["support_c1"],
-                     lanes["support_c2"], lanes["b1"], lanes["b2"], lanes["f1"], lanes["f2"]])
+    return {row: lanes[row] for row in P._fields}
 
 
 OUTPUTS = (
@@ -205,8 +200,8 @@ OUTPUTS = (
 def output_values(lanes, y, phase):
     x, v, x1, v1, x2, v2 = y
     c = coefficients_at(tables, lanes, phase)
-    values = {"mesh_force": c[_K] * backlash_function(x, c[_B]) + 2.0 * lanes["xi_mesh"] * v,
-              "mesh_contact": contact_state(x, c[_B])}
+    values = {"mesh_force": c["stiffness"] * backlash_function(x, c["backlash"]) + 2.0 * lanes["xi_mesh"] * v,
+              "mesh_contact": contact_state(x, c["backlash"])}
     for i, (position, velocity) in ((1, (x1, v1)), (2, (x2, v2))):
         clearance = lanes[f"b{i}"]
         values[f"bearing_force_{i}"] = (lanes[f"support_w{i}_sq"] * backlash_function(position, clearance)
@@ -226,10 +221,12 @@ MODEL = Model(
             State("Y2", "dimensionless bearing displacement of the driven gear"),
             State("dY2", "dimensionless bearing velocity of the driven gear")),
     params=PARAMS,
-    kernel=build_kernel(globals(), n_state=6, n_constants=11, n_tables=3),
-    switching_phases=switching_phases,
-    tables=tables,
+    rhs=rhs,
+    constant_rows=P,
     constants=constants,
+    table_rows=C,
+    tables=tables,
+    switching_phases=switching_phases,
     cross_check=check_fourier_harmonics,
     derive=derive,
     fastest_rate=fastest_rate,

@@ -18,34 +18,34 @@ import numpy as np
 from gearmodels.physics.backlash import (BACKLASH_ALPHA, backlash_function, clearance_surfaces, contact_state,
                                 time_varying_backlash)
 from gearmodels.physics.excitation import LOAD_PARAMS, apply_force_ratio, transmission_error_force
-from gearmodels.integrate import build_kernel
-from gearmodels.models.base import (Choice, Model, Output, ParamSet, State, coefficients_at, oscillator_rate,
+from gearmodels.models.base import (Choice, Model, Output, ParamSet, State, coefficients_at, oscillator_rate, rows,
                                     scalar)
 from gearmodels.physics.stiffness import (FOURIER_HARMONICS, check_fourier_harmonics, lanes_fourier_stiffness,
                                   rectangular_levels, rectangular_stiffness, rectangular_switch_phase)
 
-_XI = 0  # row of the constant-parameter matrix
-_K, _F, _B = 0, 1, 2  # rows of the time-varying table: stiffness, total excitation force, half backlash
+P = rows("xi")
+# the time-varying rows: mesh stiffness, total excitation force, half backlash
+C = rows("stiffness", "force", "backlash")
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def rhs(y, p, c):
     x, v = y
-    b = c[_B]
+    b = c[C.backlash]
     elastic = x - max(-b, min(x, b))  # backlash function for b >= 0 as a select, exact
-    return v, c[_F] - 2.0 * p[_XI] * v - c[_K] * elastic
+    return v, c[C.force] - 2.0 * p[P.xi] * v - c[C.stiffness] * elastic
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def jacobian(y, p, c):
     # d f(x, b) / dx is 1 in contact and 0 inside the clearance (one-sided at the kinks)
-    contact = 1.0 if abs(y[0]) > c[_B] else 0.0
-    return 0.0, 1.0, -c[_K] * contact, -2.0 * p[_XI]
+    contact = 1.0 if abs(y[0]) > c[C.backlash] else 0.0
+    return 0.0, 1.0, -c[C.stiffness] * contact, -2.0 * p[P.xi]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def switching(y, p, c):
-    return clearance_surfaces(y[0], c[_B])
+    return clearance_surfaces(y[0], c[C.backlash])
 
 
 PARAMS = ParamSet((
@@ -76,10 +76,8 @@ def switching_phases(lanes):
 
 
 def tables(lanes, stages, start, end):
-    n_steps, _, n_lanes = stages.shape
-    tv = np.empty((n_steps, 3, 3, n_lanes))
     kinds = lanes["stiffness"]
-    k = np.empty((n_steps, 3, n_lanes))
+    k = np.empty(stages.shape)
     fourier = kinds == "fourier"
     if fourier.any():
         k[...] = lanes_fourier_stiffness(lanes, stages)
@@ -88,14 +86,12 @@ def tables(lanes, stages, start, end):
         mid = 0.5 * (start + end)
         rect = rectangular_stiffness(mid, lanes["contact_ratio"], lanes["stiffness_ratio"])
         k[...] = np.where(fourier, k, rect[:, None, :])
-    tv[:, :, _K] = k
-    tv[:, :, _F] = transmission_error_force(lanes, stages)
-    tv[:, :, _B] = time_varying_backlash(lanes["b"], lanes["backlash_alpha"], stages)
-    return tv
+    return {"stiffness": k, "force": transmission_error_force(lanes, stages),
+            "backlash": time_varying_backlash(lanes["b"], lanes["backlash_alpha"], stages)}
 
 
 def constants(lanes):
-    return lanes["xi"][None, :]
+    return {"xi": lanes["xi"]}
 
 
 def stiffness_range(lanes):
@@ -130,10 +126,10 @@ OUTPUTS = (
 def output_values(lanes, y, phase):
     x, v = y
     c = coefficients_at(tables, lanes, phase)
-    mesh = c[_K] * backlash_function(x, c[_B]) + 2.0 * lanes["xi"] * v
+    mesh = c["stiffness"] * backlash_function(x, c["backlash"]) + 2.0 * lanes["xi"] * v
     return {"mesh_force": mesh,
             "dynamic_load_factor": mesh / np.where(lanes["f_m"] > 0.0, lanes["f_m"], np.nan),
-            "mesh_contact": contact_state(x, c[_B])}
+            "mesh_contact": contact_state(x, c["backlash"])}
 
 
 MODEL = Model(
@@ -143,10 +139,12 @@ MODEL = Model(
     states=(State("x", "dimensionless dynamic transmission error"),
             State("v", "dimensionless dynamic transmission error rate")),
     params=PARAMS,
-    kernel=build_kernel(globals(), n_state=2, n_constants=1, n_tables=3),
-    switching_phases=switching_phases,
-    tables=tables,
+    rhs=rhs,
+    constant_rows=P,
     constants=constants,
+    table_rows=C,
+    tables=tables,
+    switching_phases=switching_phases,
     fastest_rate=fastest_rate,
     cross_check=cross_check,
     derive=apply_force_ratio,

@@ -18,32 +18,30 @@ import numba
 import numpy as np
 
 from gearmodels.physics.backlash import backlash_function, clearance_surfaces, contact_state
-from gearmodels.integrate import build_kernel
 from gearmodels.models import sdof
 from gearmodels.models.base import Model, Output, coefficients_at
 
-_XI = sdof._XI
-_K, _F, _B = sdof._K, sdof._F, sdof._B
+P, C = sdof.P, sdof.C
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def rhs(y, p, c):
     x, v = y
-    b = c[_B]
+    b = c[C.backlash]
     elastic = x - max(-b, min(x, b))
     touching = 1.0 if abs(x) > b else 0.0
-    return v, c[_F] - touching * 2.0 * p[_XI] * v - c[_K] * elastic
+    return v, c[C.force] - touching * 2.0 * p[P.xi] * v - c[C.stiffness] * elastic
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def jacobian(y, p, c):
-    touching = 1.0 if abs(y[0]) > c[_B] else 0.0
-    return 0.0, 1.0, -touching * c[_K], -touching * 2.0 * p[_XI]
+    touching = 1.0 if abs(y[0]) > c[C.backlash] else 0.0
+    return 0.0, 1.0, -touching * c[C.stiffness], -touching * 2.0 * p[P.xi]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def switching(y, p, c):
-    return clearance_surfaces(y[0], c[_B])
+    return clearance_surfaces(y[0], c[C.backlash])
 
 
 def fastest_rate(lanes):
@@ -61,8 +59,8 @@ OUTPUTS = (
 def output_values(lanes, y, phase):
     x, v = y
     c = coefficients_at(sdof.tables, lanes, phase)
-    contact = contact_state(x, c[_B])
-    mesh = c[_K] * backlash_function(x, c[_B]) + np.abs(contact) * 2.0 * lanes["xi"] * v
+    contact = contact_state(x, c["backlash"])
+    mesh = c["stiffness"] * backlash_function(x, c["backlash"]) + np.abs(contact) * 2.0 * lanes["xi"] * v
     return {"mesh_force": mesh,
             "dynamic_load_factor": mesh / np.where(lanes["f_m"] > 0.0, lanes["f_m"], np.nan),
             "mesh_contact": contact}
@@ -74,10 +72,12 @@ MODEL = Model(
     source="seed 004 eqs. (4a)-(4c) on the seed 002 / seed 003 SDOF pair",
     states=sdof.MODEL.states,
     params=sdof.PARAMS,
-    kernel=build_kernel(globals(), n_state=2, n_constants=1, n_tables=3),
-    switching_phases=sdof.switching_phases,
-    tables=sdof.tables,
+    rhs=rhs,
+    constant_rows=P,
     constants=sdof.constants,
+    table_rows=C,
+    tables=sdof.tables,
+    switching_phases=sdof.switching_phases,
     fastest_rate=fastest_rate,
     cross_check=sdof.cross_check,
     derive=sdof.MODEL.derive,

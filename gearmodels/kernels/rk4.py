@@ -1,0 +1,254 @@
+"""The RK4 lane kernel: fixed steps of many parameter points ("lanes") at once.
+
+A plain-Python body, compiled per model by :func:`gearmodels.kernels.model_kernels` with the model's
+right-hand side inlined (see :mod:`gearmodels.kernels.slots` for the names it binds). Speed comes
+from LLVM vectorising the loop over lanes (4 lanes per AVX2 instruction): lanes are innermost, each
+lane's whole RK4 step is straight-line scalar code on tuples, and the kernel works on tile-local
+copies whose widths are compile-time constants. See :mod:`gearmodels.integrate` for the step grid.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from gearmodels.kernels.body import kernel_body
+from gearmodels.kernels.slots import (_N_CONSTANTS, _N_STATE, _N_TABLES, _TILE, _axpy, _load_constants, _load_state,
+                                      _load_tables, _store_rk4, _subject, rhs)
+
+_inline_jit = numba.njit(cache=True, nogil=True, inline="always")
+
+#: lanes per tile: its tables and step buffer stay in L2 (16: no faster, 64: slower)
+TILE = 32
+
+
+@kernel_body()
+def advance(y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index, groups,
+            poincare, records, peaks, series, status):
+    M = dt.shape[0]
+    # Tile-local copies, always _TILE lanes wide: with compile-time strides and trip count LLVM
+    # vectorises the lane loop (with a runtime width it runs about half as fast). Allocated once
+    # per call: per tile, allocator behaviour (e.g. a Dask worker's MALLOC_TRIM_THRESHOLD_) showed
+    # up as a 15 % slow-down.
+    ybuf = np.empty((M + 1, _N_STATE, _TILE))
+    Pt = np.empty((_N_CONSTANTS, _TILE))
+    tvt = np.empty((M, 3, _N_TABLES, _TILE))
+    # full and sixth step: a vector division per lane-step costs more than an rhs call
+    h = np.empty((2, M, _TILE))
+    active = np.zeros(_TILE, dtype=np.bool_)
+    q, d = np.empty((2, _TILE)), np.empty((2, _TILE))
+    for t0 in range(0, y.shape[1], _TILE):
+        _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index, groups,
+                      poincare, records, peaks, series, status, ybuf, Pt, tvt, h, active, q, d)
+
+
+@kernel_body(inline=True)
+def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index, groups,
+                  poincare, records, peaks, series, status, ybuf, Pt, tvt, h, active, q, d):
+    M = dt.shape[0]
+    N = uniform_index.shape[0]
+    L = _load_tile(t0, y, P, tv, dt, status, ybuf, M, Pt, tvt, h, active)
+    for p in range(n_transient + n_kept):
+        ybuf[0] = ybuf[M]
+        for m in range(M):
+            for lane in range(_TILE):
+                step = h[0, m, lane]
+                half = 0.5 * step
+                par = _load_constants(Pt, lane)
+                y0 = _load_state(ybuf, m, lane)
+                k1 = rhs(y0, par, _load_tables(tvt, m, 0, lane))
+                mid = _load_tables(tvt, m, 1, lane)
+                k2 = rhs(_axpy(y0, half, k1), par, mid)
+                k3 = rhs(_axpy(y0, half, k2), par, mid)
+                k4 = rhs(_axpy(y0, step, k3), par, _load_tables(tvt, m, 2, lane))
+                _store_rk4(ybuf, m + 1, lane, y0, h[1, m, lane], k1, k2, k3, k4)
+        kept = p - n_transient
+        for lane in range(L):
+            if not active[lane]:
+                continue
+            finite = True
+            for i in range(_N_STATE):
+                if not np.abs(ybuf[M, i, lane]) <= bound:
+                    finite = False
+            if not finite:
+                status[t0 + lane] = 1
+                active[lane] = False
+                ybuf[M, :, lane] = 0.0
+                h[:, :, lane] = 0.0
+        if kept < 0:
+            continue
+        _period_records(ybuf, tvt, Pt, h[0], active, t0, kept, groups, records, peaks, q, d)
+        for lane in range(L):
+            if not active[lane]:
+                continue
+            out = t0 + lane
+            for i in range(_N_STATE):
+                poincare[out, kept, i] = ybuf[M, i, lane]
+            slot = series_slot[out]
+            if slot >= 0:
+                for j in range(N):
+                    for i in range(_N_STATE):
+                        series[slot, kept * N + j, i] = ybuf[uniform_index[j, out], i, lane]
+    for lane in range(L):
+        for i in range(_N_STATE):
+            y[i, t0 + lane] = ybuf[M, i, lane]
+
+
+@kernel_body(inline=True)
+def _load_tile(t0, y, P, tv, dt, status, ybuf, row, Pt, tvt, h, active):
+    # Copy one tile's lanes into the kernel's tile buffers (the state into ybuf[row]) and return
+    # how many real lanes it has. Lane innermost: contiguous reads of the caller's arrays; padding
+    # lanes repeat the tile's last lane and, like lanes that diverged before, stay frozen: they
+    # take zero-length steps, so the hot loop needs no branch.
+    L = min(_TILE, y.shape[1] - t0)
+    for lane in range(_TILE):
+        active[lane] = lane < L and status[t0 + min(lane, L - 1)] == 0
+    for lane in range(_TILE):
+        src = t0 + min(lane, L - 1)
+        for i in range(_N_STATE):
+            ybuf[row, i, lane] = y[i, src]
+        for i in range(_N_CONSTANTS):
+            Pt[i, lane] = P[i, src]
+    for m in range(dt.shape[0]):
+        for s in range(3):
+            for i in range(_N_TABLES):
+                for lane in range(_TILE):
+                    tvt[m, s, i, lane] = tv[m, s, i, t0 + min(lane, L - 1)]
+        for lane in range(_TILE):
+            step = dt[m, t0 + min(lane, L - 1)] if active[lane] else 0.0
+            h[0, m, lane] = step
+            h[1, m, lane] = step / 6.0
+    return L
+
+
+@_inline_jit
+def _hermite_extremum(x0, v0, x1, v1, h):
+    """Extremum of the cubic Hermite interpolant on one step where the rate changes sign.
+
+    With ``s`` in [0, 1] the derivative ``dp/ds = a s^2 + b s + c`` has exactly one root there.
+    """
+    a = 6.0 * (x0 - x1) + 3.0 * h * (v0 + v1)
+    b = 6.0 * (x1 - x0) - h * (4.0 * v0 + 2.0 * v1)
+    c = h * v0
+    if abs(a) <= 1e-14 * (abs(b) + abs(c)):
+        s = -c / b
+    else:
+        disc = max(b * b - 4.0 * a * c, 0.0)
+        q = -0.5 * (b + np.copysign(np.sqrt(disc), b))
+        s = q / a
+        if not (0.0 <= s <= 1.0) and q != 0.0:
+            s = c / q
+    s = min(max(s, 0.0), 1.0)
+    s2 = s * s
+    s3 = s2 * s
+    return ((2.0 * s3 - 3.0 * s2 + 1.0) * x0 + (s3 - 2.0 * s2 + s) * h * v0
+            + (3.0 * s2 - 2.0 * s3) * x1 + (s3 - s2) * h * v1)
+
+
+#: columns of a record group (one per subject): the subject, then the output column of each
+#: reduction (-1: not recorded) and the local-maxima record index
+SUBJECT, MAX, MIN, FRACTION, ONSETS, SIGN_CHANGES, INTEGRAL, PEAKS = range(8)
+GROUP_COLUMNS = 8
+#: the group column of each reduction of gearmodels.models.base.Record
+REDUCTION_COLUMNS = {"max": MAX, "min": MIN, "local_maxima": PEAKS, "fraction": FRACTION, "onsets": ONSETS,
+                     "sign_changes": SIGN_CHANGES, "integral": INTEGRAL}
+
+
+@_inline_jit
+def _hermite_root(q0, d0, q1, d1, h):
+    """The zero of the cubic Hermite interpolant on a step where ``q`` changes sign: the secant's,
+    refined by two Newton steps on the cubic (kept inside the step)."""
+    s = q0 / (q0 - q1)
+    for _ in range(2):
+        s2 = s * s
+        s3 = s2 * s
+        value = ((2.0 * s3 - 3.0 * s2 + 1.0) * q0 + (s3 - 2.0 * s2 + s) * h * d0
+                 + (3.0 * s2 - 2.0 * s3) * q1 + (s3 - s2) * h * d1)
+        slope = ((6.0 * s2 - 6.0 * s) * q0 + (3.0 * s2 - 4.0 * s + 1.0) * h * d0
+                 + (6.0 * s - 6.0 * s2) * q1 + (3.0 * s2 - 2.0 * s) * h * d1)
+        if slope != 0.0:
+            s = min(max(s - value / slope, 0.0), 1.0)
+    return s
+
+
+@kernel_body(inline=True)
+def _period_records(ybuf, tvt, Pt, dt, active, t0, kept, groups, records, peaks, q, d):
+    """Every declared per-period record of one tile's active lanes (output lane ``t0 + lane``), from
+    the states at the period's step nodes: per subject (a state or a model quantity, with its rate)
+    its maximum and minimum and local maxima (refined by the cubic Hermite extremum where the rate
+    changes sign), the fraction of the period it is positive, its upward zero crossings and sign
+    changes (crossing times from the Hermite root) and its integral (Hermite quadrature).
+
+    ``q``, ``d`` are ``(2, _TILE)`` scratch rows: the subject and its rate at a step's two ends.
+    Lanes are innermost so that the step buffer streams through the cache once; the scalar pass
+    over a step runs only when some lane's subject or rate changes sign on it.
+    """
+    n_peaks = peaks.shape[3]
+    for g in range(groups.shape[0]):
+        subject = groups[g, SUBJECT]
+        extremes = groups[g, MAX] >= 0 or groups[g, MIN] >= 0 or groups[g, PEAKS] >= 0
+        crossings = groups[g, FRACTION] >= 0 or groups[g, ONSETS] >= 0 or groups[g, SIGN_CHANGES] >= 0
+        integral = groups[g, INTEGRAL] >= 0
+        peak_record = groups[g, PEAKS]
+        hi = np.full(_TILE, -np.inf)
+        lo = np.full(_TILE, np.inf)
+        positive = np.zeros(_TILE)
+        onsets = np.zeros(_TILE)
+        changes = np.zeros(_TILE)
+        area = np.zeros(_TILE)
+        found = np.zeros(_TILE, dtype=np.int64)
+        for m in range(dt.shape[0]):
+            turns = 0
+            for lane in range(_TILE):
+                step = dt[m, lane]
+                par = _load_constants(Pt, lane)
+                start, mid, end = _load_tables(tvt, m, 0, lane), _load_tables(tvt, m, 1, lane), _load_tables(
+                    tvt, m, 2, lane)
+                q0, d0 = _subject(_load_state(ybuf, m, lane), par, start, mid, end, 0.0, step, subject)
+                q1, d1 = _subject(_load_state(ybuf, m + 1, lane), par, start, mid, end, 1.0, step, subject)
+                q[0, lane], d[0, lane], q[1, lane], d[1, lane] = q0, d0, q1, d1
+                hi[lane] = max(hi[lane], max(q0, q1))
+                lo[lane] = min(lo[lane], min(q0, q1))
+                moving = step > 0.0
+                if crossings:
+                    positive[lane] += step if (q0 > 0.0) and (q1 > 0.0) else 0.0
+                    turns += moving & ((q0 > 0.0) != (q1 > 0.0))
+                if extremes:
+                    turns += moving & ((d0 > 0.0) != (d1 > 0.0))
+                if integral:
+                    area[lane] += step * (0.5 * (q0 + q1) + step * (d0 - d1) / 12.0)
+            if turns == 0:
+                continue
+            for lane in range(_TILE):
+                step = dt[m, lane]
+                if step <= 0.0:
+                    continue
+                q0, d0, q1, d1 = q[0, lane], d[0, lane], q[1, lane], d[1, lane]
+                if extremes and (d0 > 0.0) != (d1 > 0.0):
+                    turning = _hermite_extremum(q0, d0, q1, d1, step)
+                    if d0 > 0.0:
+                        hi[lane] = max(hi[lane], turning)
+                        if peak_record >= 0 and found[lane] < n_peaks:
+                            peaks[t0 + lane, kept, peak_record, found[lane]] = turning
+                            found[lane] += 1
+                    else:
+                        lo[lane] = min(lo[lane], turning)
+                if crossings and (q0 > 0.0) != (q1 > 0.0):
+                    s = _hermite_root(q0, d0, q1, d1, step)
+                    positive[lane] += step * (s if q0 > 0.0 else 1.0 - s)
+                    changes[lane] += 1.0
+                    onsets[lane] += 0.0 if q0 > 0.0 else 1.0
+        period = np.zeros(_TILE)
+        for m in range(dt.shape[0]):
+            for lane in range(_TILE):
+                period[lane] += dt[m, lane]
+        for lane in range(_TILE):
+            if not active[lane]:
+                continue
+            out = t0 + lane
+            for column, value in ((groups[g, MAX], hi[lane]), (groups[g, MIN], lo[lane]),
+                                  (groups[g, FRACTION], positive[lane] / period[lane]),
+                                  (groups[g, ONSETS], onsets[lane]), (groups[g, SIGN_CHANGES], changes[lane]),
+                                  (groups[g, INTEGRAL], area[lane])):
+                if column >= 0:
+                    records[out, kept, column] = value

@@ -20,7 +20,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from pipeline import plots  # noqa: E402
+from pipeline.figures import stage  # noqa: E402
 from pipeline.cli import compose  # noqa: E402
 from pipeline.config import apply_schema  # noqa: E402
 from pipeline.run import prepare  # noqa: E402
@@ -48,18 +48,18 @@ def main() -> None:
     grid = " x ".join(f"{a.name} {len(a)}" for a in plan.grid.axes)
     print(f"{args.study}: {grid} = {plan.grid.size:,} points, {plan.solver.kept_periods} kept periods "
           f"({plan.grid.size * plan.solver.kept_periods:,} Poincare samples); "
-          f"make_figures' own choice: {plots.figure_processes(plan)} process(es)")
+          f"make_figures' own choice: {stage.figure_processes(plan)} process(es)")
 
-    for name in plots._OUTPUTS:
+    for name in stage._OUTPUTS:
         start = time.perf_counter()
-        made = plots._draw(path, plan, cfg.study.plots, out, [name])
+        made = stage._draw(path, plan, cfg.study.plots, out, [name])
         if made:
             print(f"  {name:<22} {time.perf_counter() - start:7.2f} s  {', '.join(p.name for p in made)}")
 
     serial, parallel = [], []
     for _ in range(args.repeat):
-        serial.append(timed(plots.make_figures, path, plan, cfg.study.plots, processes=1))
-        parallel.append(timed(plots.make_figures, path, plan, cfg.study.plots, processes=args.processes))
+        serial.append(timed(stage.make_figures, path, plan, cfg.study.plots, processes=1))
+        parallel.append(timed(stage.make_figures, path, plan, cfg.study.plots, processes=args.processes))
     for way, times in (("serial", serial), (f"{args.processes} processes", parallel)):
         print(f"make_figures, {way:<12}: median {statistics.median(times):7.2f} s, "
               f"range {min(times):.2f}-{max(times):.2f} s over {len(times)}")

@@ -99,7 +99,7 @@ def run_study(cfg: Config, client=None) -> Path:
                     and not continuation_due(cfg, plan, path)):
                 return path
     if cfg.stage in ("all", "plot"):
-        from pipeline.plots import make_figures
+        from pipeline.figures import make_figures
 
         done = done_mask(path)
         if not done.all():

@@ -8,7 +8,7 @@ import xarray as xr
 from gearmodels import RK4Settings, get_model, integrate_lanes
 from gearmodels.analysis.basins import identify_attractors
 from pipeline.plan import make_plan
-from pipeline.plots import basins_outputs
+from pipeline.figures import basins_outputs
 from pipeline.store import create_or_open
 from pipeline.tasks import run_chunk
 from tests.conftest import make_config

@@ -5,7 +5,7 @@ import json
 import numpy as np
 from PIL import Image
 
-from pipeline import plots
+from pipeline import figures
 from pipeline.outputs import MANIFEST
 from pipeline.run import run_study
 from pipeline.store import create_or_open
@@ -21,14 +21,14 @@ def test_figures_drawn_in_parallel_equal_the_serial_ones(tiny):
                "study.plots.intensity_threshold=1.0")
     path = run_study(cfg)
     plan = create_or_open(path, make_plan(cfg))
-    assert plots.figure_processes(plan) == 1  # a tiny study is drawn where it runs
+    assert figures.figure_processes(plan) == 1  # a tiny study is drawn where it runs
 
-    serial = plots.make_figures(path, plan, cfg.study.plots, processes=1)
+    serial = figures.make_figures(path, plan, cfg.study.plots, processes=1)
     drawn = {p.name: pixels(p) if p.suffix == ".png" else p.read_text() for p in serial}
     manifest = json.loads((path.parent / MANIFEST).read_text())
     for p in serial:
         p.unlink()
-    parallel = plots.make_figures(path, plan, cfg.study.plots, processes=3)
+    parallel = figures.make_figures(path, plan, cfg.study.plots, processes=3)
 
     assert [p.name for p in parallel] == [p.name for p in serial] == manifest["outputs"]
     assert {"bifurcation.png", "period_map.png", "series.png", "poincare_maps.png", "intensity_map.png"} <= set(drawn)

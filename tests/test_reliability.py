@@ -96,7 +96,7 @@ def test_resuming_with_changed_physics_code_is_refused_unless_asked(tmp_path):
 
 
 def test_an_interrupted_figure_stage_is_redrawn_by_the_next_run(tiny, monkeypatch):
-    from pipeline import plots
+    from pipeline.figures import stage
 
     cfg = tiny()
     path = store_path(cfg)
@@ -104,7 +104,7 @@ def test_an_interrupted_figure_stage_is_redrawn_by_the_next_run(tiny, monkeypatc
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(plots, "period_map_figure", interrupted)
+    monkeypatch.setattr(stage, "period_map_figure", interrupted)
     with pytest.raises(KeyboardInterrupt):
         run_study(cfg)
     assert done_mask(path).all() and not (path.parent / "figures" / "period_map.png").exists()

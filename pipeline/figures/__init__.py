@@ -1,0 +1,17 @@
+"""Figures drawn from a study's store, one module per family: ``bifurcation`` (the streamed
+bifurcation diagrams), ``maps`` (period / motion and intensity maps), ``lyapunov``, ``series``
+(time series, phase portraits, spectra, Poincare maps, cycle curves), ``basins``,
+``continuation`` (the continued branches over the brute-force diagram); ``panels`` holds what
+they share and ``stage`` draws them all (:func:`make_figures`). The tables are
+``pipeline.tables``'.
+"""
+
+import matplotlib
+
+matplotlib.use("Agg")  # before any family imports pyplot: drawing needs no display
+
+from pipeline.figures.basins import basins_outputs  # noqa: E402
+from pipeline.figures.continuation import continuation_figure  # noqa: E402
+from pipeline.figures.stage import PARALLEL_FROM_SAMPLES, figure_processes, make_figures  # noqa: E402
+
+__all__ = ["make_figures", "figure_processes", "PARALLEL_FROM_SAMPLES", "basins_outputs", "continuation_figure"]

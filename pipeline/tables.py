@@ -1,0 +1,119 @@
+"""Every table a study writes, each as ``<stem>.csv`` and ``<stem>.md`` with the same rows: the
+listed points, the motion summary, the basins of attraction, and the continuation's coexisting
+orbits and bifurcations.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from gearmodels.analysis.classify import MOTION_CODES, PERIODIC
+from gearmodels.analysis.continuation import coexistence_windows
+from pipeline.config import ContinuationConfig, PlotConfig
+from pipeline.outputs import write_text
+from pipeline.plan import StudyPlan
+from pipeline.views import MotionCategories, frequency_axis, grid_panels
+
+
+def write_table(out: Path, stem: str, header: list[str], rows: list[list]) -> list[Path]:
+    """``<stem>.csv`` and ``<stem>.md`` with the same rows."""
+    def cell(v):
+        return f"{v:.6g}" if isinstance(v, (float, np.floating)) else str(v)
+
+    table = io.StringIO(newline="")
+    writer = csv.writer(table)
+    writer.writerow(header)
+    writer.writerows([[cell(v) for v in row] for row in rows])
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
+    return [write_text(out / f"{stem}.csv", table.getvalue()), write_text(out / f"{stem}.md", "\n".join(lines) + "\n")]
+
+
+def _motion_name(ds: xr.Dataset, selection: dict) -> str:
+    period = int(ds["period"].isel(selection).values)
+    if "motion" not in ds:
+        return {-2: "not computed", -1: "diverged", 0: "not periodic"}.get(period, f"period-{period}")
+    motion = int(ds["motion"].isel(selection).values)
+    return f"period-{period}" if motion == PERIODIC else MOTION_CODES[motion].replace("_", " ")
+
+
+def points_table(ds: xr.Dataset, plan: StudyPlan, out: Path) -> list[Path]:
+    """points.csv / points.md: at every ``study.plots.table_points`` entry the axis values, the motion
+    type, the Lyapunov exponents (per unit tau and per forcing period), the 0-1 test's K and the
+    extremes of x over the kept periods, from whatever of these the store holds."""
+    if not plan.table_points:
+        return []
+    varying = [a for a in plan.grid.axes if len(a) > 1]
+    n_exp = ds.sizes.get("exponent", 0) if "lyapunov" in ds else 0
+    header = [a.name for a in varying] + ["motion"]
+    header += [f"lambda_{i + 1} (1/tau)" for i in range(n_exp)] + [f"lambda_{i + 1} (1/period)" for i in range(n_exp)]
+    header += ["K (0-1 test)"] * ("zero_one_K" in ds) + ["x_max", "x_min"]
+    rows = []
+    for index in plan.table_points:
+        selection = dict(zip(plan.grid.dims, index))
+        row = [ds[a.name].values[selection[a.name]] for a in varying] + [_motion_name(ds, selection)]
+        if n_exp:
+            row += list(ds["lyapunov"].isel(selection).values) + list(ds["lyapunov_per_period"].isel(selection).values)
+        if "zero_one_K" in ds:
+            row.append(float(ds["zero_one_K"].isel(selection).values))
+        row += [float(ds["x_max"].isel(selection).max().values), float(ds["x_min"].isel(selection).min().values)]
+        rows.append(row)
+    return write_table(out, "points", header, rows)
+
+
+def motion_summary(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path) -> list[Path]:
+    """motion_summary.csv / .md: per combination of the other axes, the share of every motion type
+    along the bifurcation axis and the range of its chaotic values."""
+    faxis = frequency_axis(plan, plots)
+    if "motion" not in ds or faxis is None:
+        return []
+    dims, panels = grid_panels(ds, plan, (faxis.name,))
+    categories = MotionCategories(ds, plan.solver.max_period)
+    freq = ds[faxis.name].values.astype(float)
+    chaotic_code = len(categories.labels) - 1
+    per_panel = [categories.codes(dict(zip(dims, index))) for index in panels]
+    present = sorted(set(np.concatenate(per_panel).tolist()) - {-1})
+    header = list(dims) + [f"share {categories.labels[c]}" for c in present] + [f"chaotic {faxis.name} range"]
+    rows = []
+    for index, codes in zip(panels, per_panel):
+        chaotic = freq[codes == chaotic_code]
+        span = f"{chaotic.min():.4g}-{chaotic.max():.4g}" if chaotic.size else "none"
+        rows.append([ds[d].values[i] for d, i in zip(dims, index)]
+                    + [float((codes == c).mean()) for c in present] + [span])
+    return write_table(out, "motion_summary", header, rows)
+
+
+def basins_table(ds: xr.Dataset, plan: StudyPlan, dims: tuple[str, ...], found: list, out: Path) -> list[Path]:
+    """basins.csv / basins.md: per panel (``found``: its indices along ``dims``, its points'
+    attractor indices and its attractors, :func:`pipeline.views.panel_attractors`), every
+    attractor's label, period, basin size and fraction and the first point of its kept cycle."""
+    state_names = list(plan.model.state_names)
+    header = list(dims) + ["attractor", "period", "points", "fraction"] + [f"cycle {s}" for s in state_names]
+    rows = []
+    for index, labels, attractors in found:
+        for a in attractors:
+            first = list(a.cycle[0]) if a.cycle.size else [""] * len(state_names)
+            rows.append([ds[d].values[i] for d, i in zip(dims, index)]
+                        + [a.label, a.period, a.points, a.points / labels.size] + first)
+    return write_table(out, "basins", header, rows)
+
+
+def continuation_tables(result, c: ContinuationConfig, out: Path) -> list[Path]:
+    """orbits.csv / .md: the coexisting orbits and their stability per parameter window (seed 002
+    Table 2's layout, in the direction of the continuation); bifurcations.csv / .md: every
+    bifurcation found with its Floquet multipliers."""
+    windows = coexistence_windows(result, tuple(c.bounds))
+    symbol = c.parameter
+    rows = [[f"{w.end:.5f}-{w.start:.5f}" if c.direction == "down" else f"{w.start:.5f}-{w.end:.5f}",
+             ", ".join(f"P{n}" + (f" (x{k})" if k > 1 else "") for n, k in w.orbits.items()),
+             ", ".join(f"P{n}" for n in w.stable) + " stable" if w.stable else "none stable"]
+            for w in (reversed(windows) if c.direction == "down" else windows)]
+    written = write_table(out, "orbits", [symbol, "coexisting orbits", "stability"], rows)
+    bif_rows = [[b.kind, f"P{b.period}", f"{b.point.parameter:.8f}",
+                 " ".join(f"{m.real:+.6f}{m.imag:+.6f}i" for m in b.point.multipliers)] for b in result.bifurcations]
+    return written + write_table(out, "bifurcations", ["kind", "orbit", symbol, "Floquet multipliers"], bif_rows)

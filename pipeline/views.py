@@ -1,0 +1,83 @@
+"""What the figures and the tables show of a store, without drawing it: the bifurcation axis, the
+panels (combinations of the other axes), the motion category of every point and the attractors
+of a basin panel. Kept apart from ``pipeline.figures`` so that the tables need no matplotlib.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import xarray as xr
+
+from gearmodels.analysis.basins import identify_attractors
+from gearmodels.analysis.classify import (CHAOTIC, DIVERGED, LONG_PERIODIC, NOT_COMPUTED, QUASI_PERIODIC,
+                                          UNRESOLVED)
+from gearmodels.analysis.periodicity import DIVERGED as DIVERGED_PERIOD
+from pipeline.config import PlotConfig
+from pipeline.plan import StudyPlan
+
+
+def frequency_axis(plan: StudyPlan, plots: PlotConfig):
+    """The axis of the bifurcation diagrams: ``study.plots.bifurcation_axis``, else the one of the
+    model's forcing frequency (None: no such axis)."""
+    name = plots.bifurcation_axis
+    for axis in plan.grid.axes:
+        if (name and axis.name == name) or (not name and axis.param == plan.model.frequency):
+            return axis
+    return None
+
+
+def grid_panels(ds: xr.Dataset, plan: StudyPlan, exclude: tuple[str, ...]):
+    """The grid dimensions other than ``exclude`` and every combination of their indices."""
+    dims = tuple(d for d in plan.grid.dims if d not in exclude)
+    return dims, list(itertools.product(*(range(ds.sizes[d]) for d in dims)))
+
+
+class MotionCategories:
+    """The categories of the bifurcation diagram, the period / motion map, the Lyapunov figure and
+    the motion summary: diverged, unresolved (or, without a classification, not periodic),
+    period-1 ... period-max_period, and with ``motion`` in the store periodic beyond max_period,
+    quasi-periodic and chaotic. :meth:`codes` maps a store selection to indices into ``labels``
+    (-1: not computed)."""
+
+    def __init__(self, ds: xr.Dataset, max_period: int):
+        self.ds = ds
+        self.max_period = max_period
+        self.classified = "motion" in ds
+        self.labels = ["diverged", "unresolved" if self.classified else "not periodic"]
+        self.labels += [f"period-{n}" for n in range(1, max_period + 1)]
+        if self.classified:
+            self.labels += [f"periodic > {max_period}", "quasi-periodic", "chaotic"]
+
+    def codes(self, selection: dict, order: tuple[str, ...] | None = None) -> np.ndarray:
+        def pick(name):
+            values = self.ds[name].isel(selection)
+            return (values.transpose(*order) if order else values).values
+
+        period = pick("period")
+        codes = np.where(period >= 1, 1 + period, np.where(period == DIVERGED_PERIOD, 0, 1))
+        codes = np.where(period == NOT_COMPUTED, -1, codes)
+        if self.classified:
+            motion = pick("motion")
+            beyond = 2 + self.max_period
+            for kind, code in ((LONG_PERIODIC, beyond), (QUASI_PERIODIC, beyond + 1), (CHAOTIC, beyond + 2),
+                               (UNRESOLVED, 1), (DIVERGED, 0), (NOT_COMPUTED, -1)):
+                codes = np.where(motion == kind, code, codes)
+        return codes.astype(np.int64)
+
+
+def panel_attractors(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, selection: dict):
+    """The attractors reached from the initial states of the two basin axes at ``selection`` (the
+    other axes' indices): every point's attractor index, shaped (basin y axis, basin x axis), and
+    the attractors (:func:`gearmodels.analysis.basins.identify_attractors`)."""
+    xa, ya = plan.basin_axes
+    n_state = len(plan.model.state_names)
+    sub = ds[["poincare", "period", "x_max", "x_min"]].isel(selection).transpose(ya, xa, ...)
+    shape = (ds.sizes[ya], ds.sizes[xa])
+    n_points = shape[0] * shape[1]
+    labels, attractors = identify_attractors(
+        sub["poincare"].transpose(ya, xa, "cycle", "state").values.reshape(n_points, -1, n_state),
+        sub["period"].values.reshape(n_points), sub["x_max"].values.reshape(n_points, -1),
+        sub["x_min"].values.reshape(n_points, -1), plots.basin_tolerance)
+    return labels.reshape(shape), attractors

@@ -21,7 +21,7 @@ from gearmodels.analysis.continuation import KINDS, ContinuationSettings, contin
 from gearmodels.integrate import ACCURACY_LIMIT, check_step_size
 from gearmodels.analysis.orbits import Flow
 from gearmodels.params import Param, ParameterError
-from pipeline.config import Config, ConfigError
+from pipeline.config import ConfigError
 from pipeline.outputs import replacing
 from pipeline.plan import StudyPlan, grid_point
 from pipeline.store import CF_CONVENTIONS, cf_attrs
@@ -30,10 +30,10 @@ from pipeline.tables import continuation_tables
 log = logging.getLogger("pipeline")
 
 
-def check_continuation(cfg: Config, plan: StudyPlan) -> None:
+def check_continuation(plan: StudyPlan) -> None:
     """What needs the model and the grid: a scalar model parameter, a model with a Jacobian and
     switching functions, the grid point ``at``, the start value inside the model's range."""
-    c = cfg.study.continuation
+    c = plan.continuation
     if c.parameter is None:
         return
     model = plan.model
@@ -50,18 +50,18 @@ def check_continuation(cfg: Config, plan: StudyPlan) -> None:
             decl.check(value, f"study.continuation.{key}")
         except ParameterError as exc:
             raise ConfigError(str(exc)) from None
-    params, _ = start_point(cfg, plan)
+    params, _ = start_point(plan)
     try:
         check_step_size(model, model.lane_arrays({**params, c.parameter: np.array(c.bounds, dtype=float)}),
-                        c.steps_per_period, ACCURACY_LIMIT)
+                        c.steps_per_period, ACCURACY_LIMIT, setting="study.continuation.steps_per_period")
     except ParameterError as exc:
-        raise ConfigError(str(exc).replace("solver.steps_per_period", "study.continuation.steps_per_period")) from None
+        raise ConfigError(str(exc)) from None
 
 
-def start_point(cfg: Config, plan: StudyPlan) -> tuple[dict, np.ndarray]:
+def start_point(plan: StudyPlan) -> tuple[dict, np.ndarray]:
     """The model parameters and the initial state at the grid point ``study.continuation.at``
     (the continued parameter's own axis, if any, may be left out)."""
-    c = cfg.study.continuation
+    c = plan.continuation
     at = dict(c.at)
     for axis in plan.grid.axes:
         if axis.param == c.parameter and axis.name not in at:
@@ -75,30 +75,31 @@ def start_point(cfg: Config, plan: StudyPlan) -> tuple[dict, np.ndarray]:
     return params, plan.grid.initial_states(region, plan.initial_state, plan.model.state_names)[:, 0]
 
 
-def continuation_hash(cfg: Config, plan: StudyPlan) -> str:
+def continuation_hash(plan: StudyPlan) -> str:
     """What the continuation's results depend on: the study's physics (its config hash) and the
     continuation settings."""
-    key = {"study": plan.config_hash, "continuation": asdict(cfg.study.continuation)}
+    key = {"study": plan.config_hash, "continuation": asdict(plan.continuation)}
     return hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def continuation_due(cfg: Config, plan: StudyPlan, store: Path) -> bool:
-    """``stage=all`` runs the study's continuation after the sweep unless results of these very
-    settings exist: changed settings are never answered with old branches."""
-    if cfg.stage != "all" or cfg.study.continuation.parameter is None:
+def continuation_due(plan: StudyPlan, store: Path) -> bool:
+    """Whether the study has a continuation without results of these very settings beside
+    ``store`` (``stage=all`` then runs it after the sweep): changed settings are never answered
+    with old branches."""
+    if plan.continuation.parameter is None:
         return False
     done = store.parent / "continuation" / "branches.nc"
     if not done.exists():
         return True
     with xr.open_dataset(done) as old:
-        return old.attrs.get("config_hash") != continuation_hash(cfg, plan)
+        return old.attrs.get("config_hash") != continuation_hash(plan)
 
 
-def run_continuation(cfg: Config, plan: StudyPlan, store: Path) -> list[Path]:
+def run_continuation(plan: StudyPlan, store: Path) -> list[Path]:
     """Continue, write the tables and the branches, draw the overlay figure; the written paths."""
-    c = cfg.study.continuation
+    c = plan.continuation
     model = plan.model
-    params, initial = start_point(cfg, plan)
+    params, initial = start_point(plan)
     settings = ContinuationSettings(step=c.step, min_step=c.min_step, max_step=c.max_step, max_points=c.max_points,
                                     max_period=c.max_period, steps_per_period=c.steps_per_period)
     began = time.perf_counter()
@@ -110,7 +111,7 @@ def run_continuation(cfg: Config, plan: StudyPlan, store: Path) -> list[Path]:
     out = store.parent / "continuation"
     out.mkdir(parents=True, exist_ok=True)
     ds = branches_dataset(result, model, c, seconds)
-    ds.attrs["config_hash"] = continuation_hash(cfg, plan)
+    ds.attrs["config_hash"] = continuation_hash(plan)
     log.info("continuation %s: %d branches, %d points, %d bifurcations in %.1f s", plan.study, len(result.branches),
              ds.sizes["point"], len(result.bifurcations), seconds)
     written = continuation_tables(result, c, out)

@@ -19,7 +19,7 @@ from gearmodels import RK4Settings
 from gearmodels.integrate import ACCURACY_LIMIT, step_refusal, steps_needed
 from gearmodels.models import get_model
 from gearmodels.params import ParameterError
-from pipeline.config import AnalysisConfig, Config, ConfigError, SolverConfig, validate_settings
+from pipeline.config import AnalysisConfig, Config, ConfigError, ContinuationConfig, SolverConfig, validate_settings
 from pipeline.grid import Grid, auto_chunk_shape, axis_length, build_grid
 
 #: config sections the hash covers: physics, grid and numerics; not executor, chunking or paths
@@ -44,6 +44,8 @@ class StudyPlan:
     table_points: tuple[tuple[int, ...], ...] = ()
     poincare_points: tuple[tuple[int, ...], ...] = ()  # grid indices of the Poincare-map panels
     basin_axes: tuple[str, ...] = ()  # the two initial-state axes of the basin figure, if any
+    # the continuation stage's settings: outside the config hash, its results have their own
+    continuation: ContinuationConfig = field(default_factory=ContinuationConfig)
 
     @property
     def model(self):
@@ -137,7 +139,8 @@ def make_plan(cfg: Config) -> StudyPlan:
                          for i, point in enumerate(cfg.study.plots.table_points))
     return StudyPlan(cfg.study.name, model.name, params, initial, grid, cfg.solver, series,
                      yaml.safe_dump(resolved, sort_keys=False), digest, poincare_points=poincare_points,
-                     basin_axes=basins, analysis=cfg.analysis, table_points=table_points)
+                     basin_axes=basins, analysis=cfg.analysis, table_points=table_points,
+                     continuation=cfg.study.continuation)
 
 
 def analyses_on(analysis: AnalysisConfig) -> bool:

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import logging
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import psutil
 
 from gearmodels.models import available_models, get_model
-from pipeline.config import Config, ConfigError, check_store_writable, check_writable, store_path, validate_settings
+from pipeline.config import (Config, ConfigError, ExecutorConfig, check_store_writable, check_writable, store_path,
+                             validate_settings)
 from pipeline.continuation import check_continuation, continuation_due
 from pipeline.executor import check_executor, open_client
 from pipeline.lock import StoreLock, store_lock
@@ -32,6 +34,21 @@ class RunFailed(RuntimeError):
     """The run could not finish (exit status 1); what it finished is kept in the store."""
 
 
+@dataclass(frozen=True)
+class RunSettings:
+    """How a run goes, where the plan says what it computes: the part of the config that
+    :func:`run_study` hands to the stages below it, which never see the config itself."""
+
+    stage: str
+    executor: ExecutorConfig
+    progress: bool
+    resume_with_changed_code: bool
+
+    @classmethod
+    def of(cls, cfg: Config) -> "RunSettings":
+        return cls(cfg.stage, cfg.executor, cfg.progress, cfg.resume_with_changed_code)
+
+
 def prepare(cfg: Config, client=None) -> tuple[StudyPlan, Path]:
     """Every check that can refuse the run, with nothing created yet (the executor's only when the
     run starts its own client)."""
@@ -49,7 +66,7 @@ def prepare(cfg: Config, client=None) -> tuple[StudyPlan, Path]:
     elif path.exists():
         check_store_writable(path, cfg.stage)
     plan = make_plan(cfg)
-    check_continuation(cfg, plan)
+    check_continuation(plan)
     if cfg.stage in ("plot", "verify", "continuation"):
         return plan, path
     workers = (cfg.executor.n_workers or psutil.cpu_count()) * cfg.executor.threads_per_worker
@@ -71,15 +88,16 @@ def run_study(cfg: Config, client=None) -> Path:
     describes; it is left open.
     """
     plan, path = prepare(cfg, client)
-    if cfg.stage == "verify":
+    run = RunSettings.of(cfg)
+    if run.stage == "verify":
         check_store(path, plan)
         return path
-    if cfg.stage in ("all", "run", "repair"):
+    if run.stage in ("all", "run", "repair"):
         existed = path.exists()
         with store_lock(path) as lock:
             plan = create_or_open(path, plan)
             lock.check()
-            if cfg.stage == "repair":
+            if run.stage == "repair":
                 if repair_store(path, plan).chunks_to_recompute:
                     forget_figures(path.parent / "figures")  # they may show what was damaged
             else:
@@ -88,17 +106,17 @@ def run_study(cfg: Config, client=None) -> Path:
             log.info("study %s: %d points in %d chunks of %s, %d pending, store %s", plan.study, plan.grid.size,
                      plan.grid.n_chunks, "x".join(map(str, plan.grid.chunk_shape)), len(pending), path)
             if pending:
-                code_index = code_index_for_run(path, code_fingerprint(), cfg.resume_with_changed_code)
-                compute(cfg, plan, path, pending, code_index, lock, client)
-        if cfg.stage == "repair":
+                code_index = code_index_for_run(path, code_fingerprint(), run.resume_with_changed_code)
+                compute(plan, path, pending, code_index, lock, run, client)
+        if run.stage == "repair":
             check_store(path, plan)
             return path
         if not pending:
             log.info("study %s is complete: nothing to compute", plan.study)
-            if (existed and cfg.stage == "all" and figures_current(path.parent / "figures", plan.config_hash)
-                    and not continuation_due(cfg, plan, path)):
+            if (existed and run.stage == "all" and figures_current(path.parent / "figures", plan.config_hash)
+                    and not continuation_due(plan, path)):
                 return path
-    if cfg.stage in ("all", "plot"):
+    if run.stage in ("all", "plot"):
         from pipeline.figures import make_figures
 
         done = done_mask(path)
@@ -107,10 +125,10 @@ def run_study(cfg: Config, client=None) -> Path:
                         "finishes the study)", path, done.sum(), done.size)
         for figure in make_figures(path, plan, cfg.study.plots):
             log.info("figure %s", figure)
-    if cfg.stage == "continuation" or continuation_due(cfg, plan, path):
+    if run.stage == "continuation" or (run.stage == "all" and continuation_due(plan, path)):
         from pipeline.continuation import run_continuation
 
-        for written in run_continuation(cfg, plan, path):
+        for written in run_continuation(plan, path):
             log.info("continuation %s", written)
     return path
 
@@ -128,7 +146,7 @@ def check_store(path: Path, plan: StudyPlan) -> None:
                             "run again to finish")
 
 
-def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_index: int, lock: StoreLock,
+def compute(plan: StudyPlan, path: Path, pending: list[int], code_index: int, lock: StoreLock, run: RunSettings,
             client=None) -> None:
     """Integrate the pending chunks on the configured Dask cluster, with a progress bar.
 
@@ -143,9 +161,9 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_i
     failed, outcomes = [], []
     expected_code = code_fingerprint()["fingerprint"]
     remaining = iter(pending)
-    with open_client(cfg.executor, client) as client:
+    with open_client(run.executor, client) as client:
         tasks = as_completed()
-        watch = ClusterWatch(client, cfg.executor, lock)
+        watch = ClusterWatch(client, run.executor, lock)
 
         def submit_more() -> None:
             # a window of tasks in flight, not the whole study: the plan travels with each task
@@ -156,7 +174,7 @@ def compute(cfg: Config, plan: StudyPlan, path: Path, pending: list[int], code_i
 
         total = plan.grid.n_chunks
         with tqdm(total=total, initial=total - len(pending), unit="chunk", desc=plan.study,
-                  disable=not cfg.progress, smoothing=0.1) as bar:
+                  disable=not run.progress, smoothing=0.1) as bar:
             for future in _completed(tasks, watch, submit_more):
                 if future.status == "cancelled":
                     raise RunFailed(f"lost the Dask scheduler ({watch.where}): chunks finished so far are kept, "

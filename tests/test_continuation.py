@@ -129,6 +129,18 @@ def test_bad_continuation_settings_are_refused_before_any_work(tmp_path, overrid
     assert not (tmp_path / "results").exists()
 
 
+def test_a_continuation_step_count_too_small_is_refused_under_its_own_key(tmp_path):
+    result = run_cli(f"results_root={tmp_path / 'results'}", "study=seed003_frequency_damping",
+                     "study.continuation.parameter=Omega", "study.continuation.start=0.5",
+                     "study.continuation.bounds=[0.3,0.6]", "study.continuation.steps_per_period=16",
+                     "+study.continuation.at={load_case:light,damping:0.03}")
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1, result.stderr
+    assert lines[0].startswith("error: study.continuation.steps_per_period = 16 is too small"), lines[0]
+    assert "allowed steps_per_period >= 34" in lines[0]
+    assert not (tmp_path / "results").exists()
+
+
 def test_continuation_stage_needs_a_parameter(tmp_path):
     result = run_cli(f"results_root={tmp_path / 'results'}", "stage=continuation")
     assert result.returncode == 2 and "study.continuation.parameter" in result.stderr
@@ -156,8 +168,8 @@ def test_changed_continuation_settings_are_never_answered_with_old_branches(tmp_
     store = tmp_path / "seed002_periodic_orbits" / "store.zarr"
     out = store.parent / "continuation"
     out.mkdir(parents=True)
-    assert continuation_due(cfg, plan, store)
-    xr.Dataset(attrs={"config_hash": continuation_hash(cfg, plan)}).to_netcdf(out / "branches.nc")
-    assert not continuation_due(cfg, plan, store)
+    assert continuation_due(plan, store)
+    xr.Dataset(attrs={"config_hash": continuation_hash(plan)}).to_netcdf(out / "branches.nc")
+    assert not continuation_due(plan, store)
     changed = make_config(tmp_path, "study=seed002_periodic_orbits", "study.continuation.max_period=4")
-    assert continuation_due(changed, make_plan(changed), store)
+    assert continuation_due(make_plan(changed), store)

@@ -45,6 +45,7 @@ def main() -> None:
     plan, path = prepare(cfg)
     plan = create_or_open(path, plan)
     out = path.parent / "figures"
+    out.mkdir(exist_ok=True)  # a store of stage=run has none yet
     grid = " x ".join(f"{a.name} {len(a)}" for a in plan.grid.axes)
     print(f"{args.study}: {grid} = {plan.grid.size:,} points, {plan.solver.kept_periods} kept periods "
           f"({plan.grid.size * plan.solver.kept_periods:,} Poincare samples); "

@@ -54,7 +54,7 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
     shown = set()
     for ax, index in zip(axes.flat, panels):
         shown |= bifurcation_panel(ax, x.isel(dict(zip(dims, index))).transpose(faxis.name, "sample"), faxis.name,
-                                    edges_f, f_bin, plots.x_bins, colours, dict(zip(dims, index)), pooled)
+                                   edges_f, f_bin, plots.x_bins, colours, dict(zip(dims, index)), pooled)
         ax.set_title(panel_title(ds, dims, index, plan), fontsize=8, y=TITLE_Y)
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
@@ -73,7 +73,7 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
 
 
 def bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, f_bin: np.ndarray, x_bins: int,
-                       colours: "MotionColours", selection: dict, pooled: tuple[str, ...] = ()) -> set[int]:
+                      colours: MotionColours, selection: dict, pooled: tuple[str, ...] = ()) -> set[int]:
     """A 2-D histogram of one panel's samples (frequency x value), drawn as one image; with motion
     types in the store each frequency bin takes the colour of its points' (majority) motion type,
     the points of the ``pooled`` axes included. Returns the colour codes drawn."""

@@ -38,7 +38,7 @@ def lyapunov_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
         top, bottom = axes[2 * (i // cols), i % cols], axes[2 * (i // cols) + 1, i % cols]
         selection = dict(zip(dims, index))
         shown |= bifurcation_panel(top, x.isel(selection).transpose(faxis.name, "sample"), faxis.name, edges_f,
-                                    f_bin, plots.x_bins, colours, selection)
+                                   f_bin, plots.x_bins, colours, selection)
         top.set_title(panel_title(ds, dims, index, plan), fontsize=8, y=TITLE_Y)
         top.set_ylabel(f"Poincare {obs}", fontsize=8)
         largest = ds["lyapunov"].isel(selection).isel(exponent=0).values

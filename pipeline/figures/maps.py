@@ -29,7 +29,7 @@ def period_map_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: P
     for ax, index in zip(axes.flat, panels):
         codes = colours.codes(dict(zip(dims, index)), (ya.name, xa.name))
         mesh = categorical_map(ax, ds[xa.name].values, ds[ya.name].values, np.ma.masked_less(codes, 0),
-                                colours.cmap, colours.norm)
+                               colours.cmap, colours.norm)
         ax.set_title(panel_title(ds, dims, index, plan), fontsize=8)
         ax.set_xlabel(axis_label(plan, xa), fontsize=8)
         ax.set_ylabel(axis_label(plan, ya), fontsize=8)

@@ -71,11 +71,17 @@ class Param:
 
 @dataclass(frozen=True)
 class State:
-    """One component of a model's first-order state vector."""
+    """One component of a model's first-order state vector.
+
+    A ``memory`` state obeys no differential equation (its ``rhs`` component is 0): the model's
+    ``memory`` function sets it when a switching surface is crossed, e.g. the approach velocity at
+    the instant a contact begins.
+    """
 
     name: str
     long_name: str
     units: str = "1"
+    memory: bool = False
 
 
 @dataclass(frozen=True)

@@ -12,12 +12,14 @@ between events) and stops before a step at whose end a switching function ``g_k`
 ``g_k(y(sigma), tau_a + sigma)`` over the step's own dense output, ``y(sigma)`` a partial RK4 step
 of length ``sigma`` from the step's start (so the located point is as accurate as a step node),
 refined by Brent's method to 1e-15 in ``sigma``; the integration stops there, applies the
-saltation matrix to ``Phi`` if the model's vector field jumps (``field_jumps``)
+saltation matrix to ``Phi`` if the model's vector field jumps (``field_jumps``) or its memory
+states are reset there (:mod:`gearmodels.kernels.saltation`)
 
-    S = I + (f+ - f-) n^T / (n . f- + dg/dtau),    n = grad_y g_k,
+    S = R' + (f+ - R' f-) n^T / (n . f- + dg/dtau),    n = grad_y g_k,
 
-and restarts on the other side for the rest of the step. Without a jump ``S = I`` and only the
-Jacobian changes, which the one-sided Jacobians of the two partial steps account for.
+resets the memory states (the model's ``memory``) and restarts on the other side for the rest of
+the step. Without a jump or a reset ``S = I`` and only the Jacobian changes, which the one-sided
+Jacobians of the two partial steps account for.
 """
 
 from __future__ import annotations
@@ -74,7 +76,7 @@ class Flow:
                                         for k, v in params.items()})
         self.omega = float(self.lanes[model.frequency][0])
         self.period = 2.0 * np.pi / self.omega
-        self.saltation = saltation and model.field_jumps
+        self.saltation = saltation and (model.field_jumps or model.has_memory)
         self.bound = float(divergence_bound)
         nodes, _ = step_nodes(steps_per_period, model.switching_phases(self.lanes))
         self.nodes = nodes[:, 0]
@@ -148,6 +150,10 @@ class Flow:
                 jump = self._saltation(y_a, s_a, together[0], sides[together[0]])
                 Phi_a = jump @ Phi_a
             events.append(Event(phase0 + s_a, together, y_a.copy(), jump))
+            if self.model.has_memory:
+                c_event = self._stage_tables(s_a, s_a)[0]
+                for k in together:
+                    y_a = self._fn.memory(y_a, self.P, c_event, k, bool(sides[k] < 0.0))
             sides[list(together)] *= -1.0
             c = self._stage_tables(s_a, s_b)
 

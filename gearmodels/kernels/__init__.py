@@ -27,9 +27,9 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from gearmodels.kernels import orbit, rk4, saltation, tangent, unrolled
+from gearmodels.kernels import crossing, orbit, rk4, saltation, tangent, unrolled
 
-_BODIES = (rk4, saltation, tangent, orbit)
+_BODIES = (rk4, crossing, saltation, tangent, orbit)
 
 #: relative step of the finite-difference Jacobian: the cube root of the machine epsilon balances
 #: the truncation error of a central difference against rounding
@@ -62,6 +62,12 @@ def no_switching(y, p, c):
     return (1.0,)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def no_memory(y, p, c, k, rising):
+    """The memory reset of a model without memory states: none."""
+    return y
+
+
 @dataclass(frozen=True)
 class OrbitFunctions:
     """The event-located orbit integrator's compiled functions of one model (:mod:`~gearmodels.kernels.orbit`)."""
@@ -71,6 +77,7 @@ class OrbitFunctions:
     switching: object
     rhs: object
     saltation: object
+    memory: object
 
 
 @dataclass(frozen=True)
@@ -123,11 +130,12 @@ def model_kernels(model) -> ModelKernels:
     for body in _BODIES:
         namespace.update(vars(body))
     bound = dict(_N_STATE=sizes.states, _N_CONSTANTS=sizes.constants, _N_TABLES=sizes.tables, _TILE=rk4.TILE,
-                 _FIELD_JUMPS=model.field_jumps, _FD_STEP=FD_STEP)
+                 _FIELD_JUMPS=model.field_jumps, _FD_STEP=FD_STEP, _HAS_MEMORY=model.has_memory,
+                 _IS_MEMORY=tuple(state.memory for state in model.states))
     functions = {slot: function for slot, function in
                  (("rhs", model.rhs), ("jacobian", model.jacobian), ("switching", model.switching),
-                  ("quantities", model.quantities)) if function}
-    namespace.update(bound, switching=no_switching, _inline=_inline, _same_sides=_same_sides,
+                  ("quantities", model.quantities), ("memory", model.memory)) if function}
+    namespace.update(bound, switching=no_switching, memory=no_memory, _inline=_inline, _same_sides=_same_sides,
                      _difference_weights=_difference_weights)
     namespace.update(functions)
     source = (unrolled.state_helpers(sizes.states, sizes.constants, sizes.tables)
@@ -144,9 +152,9 @@ def model_kernels(model) -> ModelKernels:
                 namespace[name] = _compiled_copy(func, namespace, f"{name}_{model.name}_{tag}")
     built = ModelKernels(state=namespace["advance"], tangent=namespace["tangent"],
                          orbit=OrbitFunctions(*(namespace[f"orbit_{kind}"]
-                                                for kind in ("step", "run", "switching", "rhs", "saltation"))))
+                                                for kind in ("step", "run", "switching", "rhs", "saltation", "memory"))))
     _BUILT[id(model)] = built
     return built
 
 
-__all__ = ["FD_STEP", "ModelKernels", "OrbitFunctions", "model_kernels", "no_switching", "source_tag"]
+__all__ = ["FD_STEP", "ModelKernels", "OrbitFunctions", "model_kernels", "no_memory", "no_switching", "source_tag"]

@@ -11,7 +11,7 @@ import numpy as np
 
 from gearmodels.kernels.body import kernel_body
 from gearmodels.kernels.saltation import saltation_matrix
-from gearmodels.kernels.slots import _orbit_constants, _orbit_state, _orbit_tables, jacobian, rhs, switching
+from gearmodels.kernels.slots import _orbit_constants, _orbit_state, _orbit_tables, jacobian, memory, rhs, switching
 
 #: relative distance onto its own side at which a step's stage on (or across) a surface is read
 SIDE_OFFSET = 1e-14
@@ -111,3 +111,13 @@ def orbit_saltation(y, P, c, c_before, c_after, dtau, k, side):
     tables ``dtau`` apart around it ``c_before``, ``c_after``), coming from ``side``."""
     return saltation_matrix(y, _orbit_constants(P), _orbit_tables(c), _orbit_tables(c_before),
                             _orbit_tables(c_after), dtau, k, side, SIDE_NUDGE)
+
+
+@kernel_body(**_ORBIT)
+def orbit_memory(y, P, c, k, rising):
+    """The state after the memory reset of a crossing of surface ``k`` located at ``y``."""
+    new = memory(_orbit_state(y), _orbit_constants(P), _orbit_tables(c), k, rising)
+    out = np.empty(len(new))
+    for i in range(len(new)):
+        out[i] = new[i]
+    return out

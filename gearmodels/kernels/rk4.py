@@ -13,7 +13,8 @@ import numba
 import numpy as np
 
 from gearmodels.kernels.body import kernel_body
-from gearmodels.kernels.slots import (_N_CONSTANTS, _N_STATE, _N_TABLES, _TILE, _axpy, _load_constants, _load_state,
+from gearmodels.kernels.crossing import memory_step
+from gearmodels.kernels.slots import (_HAS_MEMORY, _N_CONSTANTS, _N_STATE, _N_TABLES, _TILE, _axpy, _load_constants, _load_state,
                                       _load_tables, _store_rk4, _subject, rhs)
 
 _inline_jit = numba.njit(cache=True, nogil=True, inline="always")
@@ -37,14 +38,15 @@ def advance(y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index
     h = np.empty((2, M, _TILE))
     active = np.zeros(_TILE, dtype=np.bool_)
     q, d = np.empty((2, _TILE)), np.empty((2, _TILE))
+    crossing = np.empty(_N_STATE)
     for t0 in range(0, y.shape[1], _TILE):
         _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index, groups,
-                      poincare, records, peaks, series, status, ybuf, Pt, tvt, h, active, q, d)
+                      poincare, records, peaks, series, status, ybuf, Pt, tvt, h, active, q, d, crossing)
 
 
 @kernel_body(inline=True)
 def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index, groups,
-                  poincare, records, peaks, series, status, ybuf, Pt, tvt, h, active, q, d):
+                  poincare, records, peaks, series, status, ybuf, Pt, tvt, h, active, q, d, crossing):
     M = dt.shape[0]
     N = uniform_index.shape[0]
     L = _load_tile(t0, y, P, tv, dt, status, ybuf, M, Pt, tvt, h, active)
@@ -62,6 +64,8 @@ def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uni
                 k3 = rhs(_axpy(y0, half, k2), par, mid)
                 k4 = rhs(_axpy(y0, step, k3), par, _load_tables(tvt, m, 2, lane))
                 _store_rk4(ybuf, m + 1, lane, y0, h[1, m, lane], k1, k2, k3, k4)
+            if _HAS_MEMORY:
+                memory_step(ybuf, m, m + 1, Pt, tvt, h, m, crossing)
         kept = p - n_transient
         for lane in range(L):
             if not active[lane]:

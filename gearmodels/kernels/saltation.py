@@ -2,14 +2,18 @@
 event-located orbit integrator alike.
 
 Where the vector field jumps on a surface ``g_k(y, tau) = 0`` (e.g. damping that acts only in
-contact) the variational matrix crosses it as ``Phi+ = S Phi-`` with
+contact), or the state is reset there (a model's memory states, ``y+ = R(y-)``), the variational
+matrix crosses it as ``Phi+ = S Phi-`` with
 
-    S = I + (f+ - f-) grad(g)^T / (grad(g) . f- + dg/dtau)
+    S = R' + (f+ - R' f-) grad(g)^T / (grad(g) . f- + dg/dtau)
 
-(Aizerman and Gantmacher 1958; Leine and Nijmeijer 2004, sec. 3.5), ``f-`` and ``f+`` the field on
-the side the trajectory comes from and goes to. ``grad(g)`` and ``dg/dtau`` are central differences
-(exact for the affine switching functions of the gear models), the fields are read just off the
-surface along its normal.
+(Aizerman and Gantmacher 1958; Leine and Nijmeijer 2004, sec. 3.5, 7.1), ``f-`` the field on the
+side the trajectory comes from, ``f+`` the field after the reset on the side it goes to, and ``R'``
+the Jacobian of the reset (the identity without memory states; rows of the memory states by
+central differences of the model's ``memory``). The ``f`` terms carry the shift of the crossing
+time: a perturbed trajectory meets the surface earlier or later. ``grad(g)`` and ``dg/dtau`` are
+central differences (exact for the affine switching functions of the gear models), the fields are
+read just off the surface along its normal.
 """
 
 from __future__ import annotations
@@ -17,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from gearmodels.kernels.body import kernel_body
-from gearmodels.kernels.slots import _N_STATE, _lagrange_tables, _nudged, _state_tuple, jacobian, rhs, switching
+from gearmodels.kernels.slots import (_HAS_MEMORY, _IS_MEMORY, _N_STATE, _lagrange_tables, _nudged, _state_tuple, jacobian,
+                                      memory, rhs, switching)
 
 #: relative state step of the central differences of a switching function
 STATE_DELTA = 1e-4
@@ -50,30 +55,45 @@ def saltation_matrix(yc, par, c, c_before, c_after, dtau, k, side, offset):
     y_minus = yc + (side * size - g) / grad_sq * grad
     y_plus = yc - (side * size + g) / grad_sq * grad
     f_minus = np.array(rhs(_state_tuple(y_minus), par, c))
+    reset = np.eye(n)
+    mapped = f_minus
+    if _HAS_MEMORY:
+        rising = side < 0.0
+        for j in range(n):
+            d = STATE_DELTA * (1.0 + abs(yc[j]))
+            up = memory(_nudged(crossing, j, d), par, c, k, rising)
+            down = memory(_nudged(crossing, j, -d), par, c, k, rising)
+            for i in range(n):
+                if _IS_MEMORY[i]:
+                    reset[i, j] = (up[i] - down[i]) / (2.0 * d)
+        after = memory(_state_tuple(y_plus), par, c, k, rising)
+        for i in range(n):
+            if _IS_MEMORY[i]:
+                y_plus[i] = after[i]
+        mapped = np.zeros(n)
+        for i in range(n):
+            for j in range(n):
+                mapped[i] += reset[i, j] * f_minus[j]
     f_plus = np.array(rhs(_state_tuple(y_plus), par, c))
     denominator = (grad * f_minus).sum() + dg_dtau
-    S = np.eye(n)
+    S = reset.copy()
     for i in range(n):
         for j in range(n):
-            S[i, j] += (f_plus[i] - f_minus[i]) * grad[j] / denominator
+            S[i, j] += (f_plus[i] - mapped[i]) * grad[j] / denominator
     return S
 
 
 @kernel_body(inline=True, fastmath=False)
-def carried_saltation(ya, yb, s, k, step, par, tables):
-    """``S`` of a crossing inside a lane step from ``ya`` to ``yb`` (tables ``tables`` at its three
-    stages), carried to the step's end.
+def carried_saltation(yc, yb, s, k, step, par, tables, side):
+    """``S`` of a crossing at the state ``yc`` (array) and the fraction ``s`` of a lane step ending
+    at ``yb`` (tables ``tables`` at its three stages; see ``gearmodels.kernels.crossing``), coming
+    from ``side``, carried to the step's end.
 
-    The crossing is at the fraction ``s`` of the step (a secant on ``g``), the state there on the
-    chord, the tables on the quadratic through their stage values. Carried to the step end to first
-    order, ``S_end = Phi S Phi^-1 ~ S + t (J S - S J)`` with the Jacobian of the far side and ``t``
-    the rest of the step, which keeps the error second order in the step.
+    The tables at the crossing are on the quadratic through their stage values. Carried to the step
+    end to first order, ``S_end = Phi S Phi^-1 ~ S + t (J S - S J)`` with the Jacobian of the far side
+    and ``t`` the rest of the step, which keeps the error second order in the step.
     """
     n = _N_STATE
-    yc = np.empty(n)
-    for i in range(n):
-        yc[i] = ya[i] + s * (yb[i] - ya[i])
-    side = 1.0 if switching(ya, par, tables[0])[k] > 0.0 else -1.0
     S = saltation_matrix(yc, par, _lagrange_tables(tables[0], tables[1], tables[2], s),
                          _lagrange_tables(tables[0], tables[1], tables[2], s - _LANE_TIME_DELTA),
                          _lagrange_tables(tables[0], tables[1], tables[2], s + _LANE_TIME_DELTA),

@@ -16,10 +16,11 @@ import numba
 import numpy as np
 
 from gearmodels.kernels.body import kernel_body
+from gearmodels.kernels.crossing import locate_crossing, reset_memory
 from gearmodels.kernels.rk4 import _load_tile
 from gearmodels.kernels.saltation import carried_saltation
-from gearmodels.kernels.slots import (_FIELD_JUMPS, _N_CONSTANTS, _N_STATE, _N_TABLES, _TILE, _axpy, _axpy_tangent,
-                                      _load_constants, _load_state, _load_tables,
+from gearmodels.kernels.slots import (_FIELD_JUMPS, _HAS_MEMORY, _N_CONSTANTS, _N_STATE, _N_TABLES, _TILE, _axpy, _axpy_tangent,
+                                      _lagrange_tables, _load_constants, _load_state, _load_tables,
                                       _load_tangent, _matmul, _store_rk4, _store_tangent, jacobian, rhs,
                                       switching)
 
@@ -37,14 +38,15 @@ def tangent(y, P, tv, dt, n_transient, n_averaging, every, bound, log_growth, st
     tvt = np.empty((M, 3, _N_TABLES, _TILE))
     h = np.empty((2, M, _TILE))
     active = np.zeros(_TILE, dtype=np.bool_)
+    crossing = np.empty(_N_STATE)
     for t0 in range(0, y.shape[1], _TILE):
         _tangent_tile(t0, y, P, tv, dt, n_transient, n_averaging, every, bound, log_growth,
-                      status, ybuf, wbuf, rlog, scratch, Pt, tvt, h, active)
+                      status, ybuf, wbuf, rlog, scratch, Pt, tvt, h, active, crossing)
 
 
 @kernel_body(inline=True)
 def _tangent_tile(t0, y, P, tv, dt, n_transient, n_averaging, every, bound, log_growth,
-                  status, ybuf, wbuf, rlog, scratch, Pt, tvt, h, active):
+                  status, ybuf, wbuf, rlog, scratch, Pt, tvt, h, active, crossing):
     M = dt.shape[0]
     L = _load_tile(t0, y, P, tv, dt, status, ybuf, 0, Pt, tvt, h, active)
     for k in range(_N_STATE * _N_STATE):
@@ -52,7 +54,7 @@ def _tangent_tile(t0, y, P, tv, dt, n_transient, n_averaging, every, bound, log_
             wbuf[k, lane] = 1.0 if k % (_N_STATE + 1) == 0 else 0.0
     for p in range(n_transient + n_averaging):
         for m in range(M):
-            if _FIELD_JUMPS:
+            if _FIELD_JUMPS or _HAS_MEMORY:
                 ybuf[1] = ybuf[0]
             for lane in range(_TILE):
                 step = h[0, m, lane]
@@ -79,8 +81,8 @@ def _tangent_tile(t0, y, P, tv, dt, n_transient, n_averaging, every, bound, log_
                 K4 = _matmul(jacobian(y4, par, end), w4)
                 _store_rk4(ybuf, 0, lane, y0, h[1, m, lane], k1, k2, k3, k4)
                 _store_tangent(wbuf, lane, w0, h[1, m, lane], K1, K2, K3, K4)
-            if _FIELD_JUMPS:
-                _saltation_step(ybuf, wbuf, Pt, tvt, h, m)
+            if _FIELD_JUMPS or _HAS_MEMORY:
+                _saltation_step(ybuf, wbuf, Pt, tvt, h, m, crossing)
         for lane in range(L):
             if not active[lane]:
                 continue
@@ -109,10 +111,10 @@ def _tangent_tile(t0, y, P, tv, dt, n_transient, n_averaging, every, bound, log_
 
 
 @kernel_body(inline=True)
-def _saltation_step(ybuf, wbuf, Pt, tvt, h, m):
+def _saltation_step(ybuf, wbuf, Pt, tvt, h, m, crossing):
     # lanes where a switching function changed sign over step m get their tangent vectors
-    # multiplied by the saltation matrix of that crossing: a vectorised test, then a scalar pass
-    # only when some lane crossed
+    # multiplied by the saltation matrix of that crossing, and their memory states reset: a
+    # vectorised test, then a scalar pass only when some lane crossed
     crossings = 0
     for lane in range(_TILE):
         par = _load_constants(Pt, lane)
@@ -134,7 +136,11 @@ def _saltation_step(ybuf, wbuf, Pt, tvt, h, m):
         after = switching(yb, par, tables[2])
         for k in range(len(before)):
             if (before[k] > 0.0) != (after[k] > 0.0):
-                S = carried_saltation(ya, yb, before[k] / (before[k] - after[k]), k, step, par, tables)
+                s = locate_crossing(ya, yb, k, step, par, tables, crossing)
+                S = carried_saltation(crossing, yb, s, k, step, par, tables, 1.0 if before[k] > 0.0 else -1.0)
+                if _HAS_MEMORY:
+                    reset_memory(ybuf, 0, lane, crossing, par, _lagrange_tables(tables[0], tables[1], tables[2], s),
+                                 k, before[k] <= 0.0)
                 W = np.empty((_N_STATE, _N_STATE))
                 for i in range(_N_STATE):
                     for j in range(_N_STATE):

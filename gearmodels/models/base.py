@@ -148,6 +148,12 @@ class Model:
     * ``quantity_rows``, ``quantities(y, p, c)``: optional, named quantities of one lane (numba, like
       ``rhs``) that ``records`` may reduce besides the states.
     * ``records``: the model's own per-period :class:`Record` s, besides the observable's.
+    * ``memory(y, p, c, k, rising) -> y``: required with memory states (``State(memory=True)``, whose
+      ``rhs`` component is 0), numba like ``rhs``: the state after a crossing of switching surface
+      ``k`` at ``y`` (``rising``: ``g_k`` goes from <= 0 to > 0); only the memory states of the result
+      are used. Every solver applies it at the crossings it locates (:mod:`gearmodels.kernels.crossing`,
+      the event-located orbits) and the variational equations cross through the saltation matrix of
+      the reset (:mod:`gearmodels.kernels.saltation`).
     """
 
     name: str
@@ -176,12 +182,20 @@ class Model:
     quantity_rows: tuple = ()
     quantities: Callable | None = None
     records: tuple[Record, ...] = ()
+    memory: Callable | None = None
 
     def __post_init__(self):
         # every step is checked against the model's fastest mode: a model cannot opt out
         if not callable(self.fastest_rate):
             raise ModelError(f"model {self.name!r} does not declare fastest_rate(lanes): every model must "
                              "bound the largest |lambda| of its Jacobian (gearmodels.models.base.Model)")
+        if self.has_memory != (self.memory is not None) or (self.has_memory and self.switching is None):
+            raise ModelError(f"model {self.name!r}: memory states (State(memory=True)) need a memory function and "
+                             "switching functions, and a memory function needs memory states")
+
+    @property
+    def has_memory(self) -> bool:
+        return any(state.memory for state in self.states)
 
     def record_plan(self, max_local_maxima: int = 0) -> RecordPlan:
         """The records of a kernel call: the observable's maximum and minimum (``x_max``, ``x_min``),
@@ -238,6 +252,9 @@ class Model:
             if got != size:
                 raise ModelError(f"model {self.name!r}: {kind} returns {got} values, its declarations "
                                  f"({sizes.states} states, {sizes.quantities} quantity rows) need {size}")
+        if self.memory is not None and len(self.memory.py_func(y, p, c, 0, True)) != sizes.states:
+            raise ModelError(f"model {self.name!r}: memory returns {len(self.memory.py_func(y, p, c, 0, True))} "
+                             f"values, its {sizes.states} states need {sizes.states}")
         return sizes
 
     def _stacked(self, kind: str, declared: tuple, given: dict, shape: tuple, axis: int) -> np.ndarray:

@@ -145,7 +145,7 @@ def steps_needed(model, lanes: dict, limit: float) -> tuple[np.ndarray, np.ndarr
 
 
 def step_refusal(model, steps_per_period: int, needed: int, omega: float, rate: float, limit: float,
-                 where: str = "", setting: str = "solver.steps_per_period") -> str:
+                 where: str = "", setting: str = "steps_per_period") -> str:
     """The one-line refusal of a step count below ``needed`` at the frequency ``omega``; ``setting``
     names the step count where it was set."""
     reason = ("RK4's stability limit" if limit >= RK4_STABILITY_LIMIT else
@@ -157,10 +157,9 @@ def step_refusal(model, steps_per_period: int, needed: int, omega: float, rate: 
             f"(or a higher {model.frequency})")
 
 
-def check_step_size(model, lanes: dict, steps_per_period: int, limit: float = RK4_STABILITY_LIMIT,
-                    setting: str = "solver.steps_per_period") -> None:
-    """Refuse a step count beyond ``limit`` on the model's fastest mode in some lane (the refusal
-    names the step count ``setting``).
+def check_step_size(model, lanes: dict, steps_per_period: int, limit: float = RK4_STABILITY_LIMIT) -> None:
+    """Refuse a step count beyond ``limit`` on the model's fastest mode in some lane (a
+    :class:`ParameterError` about ``steps_per_period``).
 
     A stiff mode (a stiff support, a low forcing frequency with a fixed number of steps per
     forcing period) makes an explicit step blow up, or damp the mode away, long before the
@@ -171,8 +170,8 @@ def check_step_size(model, lanes: dict, steps_per_period: int, limit: float = RK
     if np.any(needed > steps_per_period):
         lane = int(needed.argmax())
         raise ParameterError(step_refusal(model, steps_per_period, int(needed[lane]),
-                                          float(lanes[model.frequency][lane]), float(rate[lane]), limit,
-                                          setting=setting))
+                                          float(lanes[model.frequency][lane]), float(rate[lane]), limit),
+                             "steps_per_period")
 
 
 def series_outputs(model, params: dict, series: np.ndarray, steps_per_period: int) -> np.ndarray:

@@ -13,7 +13,23 @@ from typing import Any
 
 
 class ParameterError(ValueError):
-    """A parameter value outside what its declaration allows (message is one line)."""
+    """A parameter value outside what its declaration allows (message is one line).
+
+    The message names parameters, not config keys: ``param`` is the parameter it begins with
+    (None: a combination, e.g. the gear geometry), and :meth:`at` gives it under the key the caller
+    knows the parameter by.
+    """
+
+    def __init__(self, message: str, param: str | None = None):
+        if param is not None and not message.startswith(param):
+            raise ValueError(f"a ParameterError about {param!r} must begin with it: {message!r}")
+        super().__init__(message)
+        self.param = param
+
+    def at(self, key: str) -> str:
+        """The message with its parameter named ``key`` (a combination's: after ``key``)."""
+        message = str(self)
+        return key + message[len(self.param):] if self.param is not None else f"{key} {message}"
 
 
 @dataclass(frozen=True)
@@ -54,17 +70,17 @@ class Param:
         if value is None:
             if self.optional:
                 return None
-            raise ParameterError(f"{key} is required: allowed {self.allowed()} ({self.long_name})")
+            raise ParameterError(f"{key} is required: allowed {self.allowed()} ({self.long_name})", key)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(
-                f"{key} = {value!r} is not a number: allowed {self.allowed()} ({self.long_name})"
+                f"{key} = {value!r} is not a number: allowed {self.allowed()} ({self.long_name})", key
             )
         value = float(value)
         below = value < self.lower or (self.lower_open and value == self.lower)
         above = value > self.upper or (self.upper_open and value == self.upper)
         if not math.isfinite(value) or below or above:
             raise ParameterError(
-                f"{key} = {value:g} is out of range: allowed {self.allowed()} ({self.long_name})"
+                f"{key} = {value:g} is out of range: allowed {self.allowed()} ({self.long_name})", key
             )
         return value
 
@@ -122,7 +138,7 @@ class Choice:
 
     def check(self, value: Any, key: str) -> str:
         if value not in self.choices:
-            raise ParameterError(f"{key} = {value!r} is not allowed: {self.allowed()} ({self.long_name})")
+            raise ParameterError(f"{key} = {value!r} is not allowed: {self.allowed()} ({self.long_name})", key)
         return value
 
 
@@ -141,5 +157,5 @@ class Harmonics:
 
     def check(self, value: Any, key: str) -> tuple[float, ...]:
         if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
-            raise ParameterError(f"{key} = {value!r} is not a list: allowed {self.allowed()} ({self.long_name})")
+            raise ParameterError(f"{key} = {value!r} is not a list: allowed {self.allowed()} ({self.long_name})", key)
         return tuple(self.element.check(v, f"{key}[{i}]") for i, v in enumerate(value))

@@ -37,9 +37,6 @@ def check_continuation(plan: StudyPlan) -> None:
     if c.parameter is None:
         return
     model = plan.model
-    if model.jacobian is None or model.switching is None:
-        raise ConfigError(f"study.continuation needs a model with jacobian and switching functions: "
-                          f"model {model.name!r} has none")
     decl = model.params[c.parameter] if c.parameter in model.params else None
     if not isinstance(decl, Param):
         scalars = ", ".join(p.name for p in model.params if isinstance(p, Param))
@@ -53,9 +50,9 @@ def check_continuation(plan: StudyPlan) -> None:
     params, _ = start_point(plan)
     try:
         check_step_size(model, model.lane_arrays({**params, c.parameter: np.array(c.bounds, dtype=float)}),
-                        c.steps_per_period, ACCURACY_LIMIT, setting="study.continuation.steps_per_period")
+                        c.steps_per_period, ACCURACY_LIMIT)
     except ParameterError as exc:
-        raise ConfigError(str(exc)) from None
+        raise ConfigError(exc.at(f"study.continuation.{exc.param}" if exc.param else "study.continuation")) from None
 
 
 def start_point(plan: StudyPlan) -> tuple[dict, np.ndarray]:

@@ -270,9 +270,9 @@ def _build_axis(name: str, spec, key: str, model: Model, solver: SolverConfig) -
         cases = {}
         for case, settings in spec.cases.items():
             try:
-                cases[str(case)] = model.validate(dict(settings), prefix=f"{key}.cases.{case}")
+                cases[str(case)] = model.validate(dict(settings))
             except ParameterError as exc:
-                raise ConfigError(str(exc)) from None
+                raise ConfigError(exc.at(f"{key}.cases.{case}.{exc.param}")) from None
         return Axis(name, tuple(cases), cases=cases)
     if spec.param is None:
         raise ConfigError(f"{key}.param is required: allowed a parameter of model {model.name!r} "

@@ -105,13 +105,10 @@ def make_plan(cfg: Config) -> StudyPlan:
         model = get_model(cfg.model.name)
     except KeyError as exc:
         raise ConfigError(f"model.name: {exc.args[0]}") from None
-    if cfg.analysis.lyapunov and (model.jacobian is None or (model.field_jumps and model.switching is None)):
-        raise ConfigError(f"analysis.lyapunov needs the model's jacobian (and switching functions where its field "
-                          f"jumps): model {model.name!r} does not declare them")
     try:
         fixed = model.validate(dict(cfg.model.params))
     except ParameterError as exc:
-        raise ConfigError(str(exc)) from None
+        raise ConfigError(exc.at(f"model.params.{exc.param}")) from None
     params = {**model.params.defaults(), **fixed}
     initial = _initial_state(cfg, model)
     grid = build_grid(cfg.study, model, cfg.solver, cfg.chunk_points)
@@ -197,7 +194,7 @@ def _check_combinations(model, params: dict[str, Any], grid: Grid, solver: Solve
         try:
             lanes = model.lane_arrays({**params, **values})
         except ParameterError as exc:
-            raise ConfigError(str(exc)) from None
+            raise ConfigError(exc.at(_parameter_key(grid, exc.param))) from None
         # lanes are one per point, or a single one when only initial states vary
         n_points = math.prod(block.shape)
         needed, rate = (np.broadcast_to(a, (n_points,)) for a in steps_needed(model, lanes, ACCURACY_LIMIT))
@@ -208,7 +205,17 @@ def _check_combinations(model, params: dict[str, Any], grid: Grid, solver: Solve
     if worst is not None:
         needed, omega, rate, where = worst
         raise ConfigError(step_refusal(model, solver.steps_per_period, needed, omega, rate, ACCURACY_LIMIT,
-                                       f" (grid point {where})"))
+                                       f" (grid point {where})", setting="solver.steps_per_period"))
+
+
+def _parameter_key(grid: Grid, param: str | None) -> str:
+    """The config key of a model parameter (an axis sweeping it, else ``model.params``)."""
+    if param is None:
+        return "model.params"
+    name = param.split("[")[0]
+    axis = next((a for a in grid.axes if a.param == name or (a.cases and any(name in c for c in a.cases.values()))),
+                None)
+    return f"study.axes.{axis.name}: {param}" if axis is not None else f"model.params.{param}"
 
 
 def _point_label(grid: Grid, region: tuple[slice, ...], flat: int) -> str:

@@ -93,8 +93,6 @@ def lyapunov_spectrum(model, params: dict, settings: LyapunovSettings, initial_s
     :func:`gearmodels.integrate_lanes`. The tangent vectors start as the identity at the initial
     state; the transient also aligns them with the attractor's Lyapunov vectors.
     """
-    if model.field_jumps and model.switching is None:
-        raise ValueError(f"model {model.name!r}: a field that jumps needs its switching functions")
     kernel = model.kernels.tangent
     prepared = prepare_lanes(model, params, settings.steps_per_period)
     y = prepared.initial_states(initial_state)

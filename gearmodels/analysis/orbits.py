@@ -86,8 +86,6 @@ class Flow:
         self.tv = np.ascontiguousarray(model.kernel_tables(self.lanes, stages, start, end)[..., 0])
         self.P = np.ascontiguousarray(model.kernel_constants(self.lanes)[:, 0])
         self.n_state = len(model.states)
-        if model.switching is None:
-            raise ValueError(f"model {model.name!r} declares no switching functions: periodic orbits need them")
         self._fn = model.kernels.orbit
 
     # --- pieces evaluated away from the step grid -------------------------------------------

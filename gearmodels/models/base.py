@@ -189,6 +189,8 @@ class Model:
         if not callable(self.fastest_rate):
             raise ModelError(f"model {self.name!r} does not declare fastest_rate(lanes): every model must "
                              "bound the largest |lambda| of its Jacobian (gearmodels.models.base.Model)")
+        if self.field_jumps and self.switching is None:
+            raise ModelError(f"model {self.name!r}: a field that jumps (field_jumps) needs its switching functions")
         if self.has_memory != (self.memory is not None) or (self.has_memory and self.switching is None):
             raise ModelError(f"model {self.name!r}: memory states (State(memory=True)) need a memory function and "
                              "switching functions, and a memory function needs memory states")
@@ -286,14 +288,14 @@ class Model:
     def state_names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.states)
 
-    def validate(self, values: dict[str, Any], prefix: str = "model.params") -> dict[str, Any]:
+    def validate(self, values: dict[str, Any]) -> dict[str, Any]:
         """Check every given value against its declaration; unknown names are refused."""
         checked = {}
         for key, value in values.items():
             if key not in self.params:
                 known = ", ".join(p.name for p in self.params)
-                raise ParameterError(f"{prefix}.{key} is not a parameter of model {self.name!r}: allowed {known}")
-            checked[key] = self.params[key].check(value, f"{prefix}.{key}")
+                raise ParameterError(f"{key} is not a parameter of model {self.name!r}: allowed {known}", key)
+            checked[key] = self.params[key].check(value, key)
         return checked
 
     def with_lanes(self, params: dict[str, Any], n_lanes: int) -> dict[str, Any]:

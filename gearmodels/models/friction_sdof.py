@@ -116,14 +116,14 @@ def friction_term(g: dict, pair: SpurPair, phase: np.ndarray, pinion_speed: np.n
 def cross_check(lanes):
     for name in ("teeth_pinion", "teeth_gear"):
         if np.any(lanes[name] != np.round(lanes[name])):
-            raise ParameterError(f"model.params.{name} must be a whole number of teeth")
+            raise ParameterError(f"{name} must be a whole number of teeth", name)
     for g, _ in _groups(lanes):
         try:
             pair = gear_pair(*(g[name] for name in GEOMETRY[:5]))
         except ValueError as exc:
-            raise ParameterError(f"model.params (gear geometry): {exc}") from None
+            raise ParameterError(f"(gear geometry): {exc}") from None
         if not 1.0 < pair.contact_ratio < 2.0:
-            raise ParameterError(f"model.params (gear geometry): contact ratio {pair.contact_ratio:.3f} "
+            raise ParameterError(f"(gear geometry): contact ratio {pair.contact_ratio:.3f} "
                                  "is not allowed: 1 < contact ratio < 2")
 
 

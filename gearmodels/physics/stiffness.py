@@ -39,11 +39,9 @@ def check_fourier_harmonics(lanes: dict, applies: np.ndarray | bool = True) -> N
     """Refuse phases without amplitudes, and amplitudes that would make k negative, in the lanes
     where the Fourier wave ``applies``."""
     if lanes["psi"].shape[0] > lanes["kappa"].shape[0]:
-        raise ParameterError("model.params.psi has more entries than model.params.kappa: "
-                             "allowed one phase per stiffness harmonic")
+        raise ParameterError("psi has more entries than kappa: allowed one phase per stiffness harmonic", "psi")
     if np.any(applies & (lanes["kappa"].sum(axis=0) >= 1.0)):
-        raise ParameterError("model.params.kappa sums to >= 1, so k(tau) would become negative: "
-                             "allowed sum(kappa) < 1")
+        raise ParameterError("kappa sums to >= 1, so k(tau) would become negative: allowed sum(kappa) < 1", "kappa")
 
 
 def lanes_fourier_stiffness(lanes: dict, phase: np.ndarray) -> np.ndarray:

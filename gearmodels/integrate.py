@@ -223,14 +223,17 @@ class PreparedLanes:
                                         (n_state, self.n_lanes)))
 
 
-def prepare_lanes(model, params: dict, steps_per_period: int) -> PreparedLanes:
-    """Check the step against the model's fastest mode and tabulate every chunk of lanes.
+def prepare_lanes(model, params: dict, steps_per_period: int,
+                  limit: float | None = RK4_STABILITY_LIMIT) -> PreparedLanes:
+    """Check the step against the model's fastest mode (``|lambda| h <= limit``; None: no limit,
+    for an unconditionally stable solver) and tabulate every chunk of lanes.
 
     ``params`` maps every model parameter to a scalar, a list (harmonics) or an array over lanes
     (checked beforehand, see ``Model.validate``; ``Model.lane_arrays`` broadcasts them).
     """
     lanes = model.lane_arrays(params)
-    check_step_size(model, lanes, steps_per_period)
+    if limit is not None:
+        check_step_size(model, lanes, steps_per_period, limit)
     n_lanes = lanes[model.frequency].shape[0]
     chunks = []
     # chunks of lanes bound the tables' memory and keep their NumPy temporaries in cache
@@ -247,12 +250,14 @@ def prepare_lanes(model, params: dict, steps_per_period: int) -> PreparedLanes:
 
 
 def advance_lanes(prepared: PreparedLanes, y: np.ndarray, settings: RK4Settings, series_lanes=(),
-                  status: np.ndarray | None = None) -> Response:
+                  status: np.ndarray | None = None, kernel=None) -> Response:
     """Integrate the prepared lanes from the states ``y`` ``(n_state, L)``, which end as the final
     states, and collect their per-period records.
 
     ``status`` (``(L,)`` int8, updated in place) carries divergence over successive calls: a lane
     that diverged before stays frozen. ``settings.steps_per_period`` must be the prepared one.
+    ``kernel`` steps the lanes, with the arguments of :func:`gearmodels.kernels.rk4.advance`
+    (default: the model's RK4 kernel; ``gearmodels.solvers`` passes the others).
     """
     if settings.steps_per_period != prepared.steps_per_period:
         raise ValueError(f"steps_per_period {settings.steps_per_period} differs from the prepared "
@@ -263,7 +268,7 @@ def advance_lanes(prepared: PreparedLanes, y: np.ndarray, settings: RK4Settings,
     series_slot = np.full(n_lanes, -1, dtype=np.int64)
     series_slot[np.asarray(series_lanes, dtype=np.int64)] = np.arange(len(series_lanes))
     out = Response.empty(model, n_lanes, settings, len(series_lanes), status)
-    kernel = model.kernels.state
+    kernel = kernel or model.kernels.state
     for c in prepared.chunks:
         a, b = c.start, c.stop
         y_chunk = np.ascontiguousarray(y[:, a:b])

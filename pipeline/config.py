@@ -24,6 +24,7 @@ from omegaconf.errors import OmegaConfBaseException
 from yaml import MarkedYAMLError
 
 from gearmodels.analysis.classify import MIN_SAMPLES
+from gearmodels.solvers import SOLVERS
 from gearmodels.params import ParameterError
 
 
@@ -145,6 +146,9 @@ class SolverConfig:
     period_atol: float = 1e-9
     divergence_bound: float = 1e6
     local_maxima_per_period: int = 0
+    # method newmark only (gearmodels.solvers.NewmarkSettings): each step's Newton iteration
+    newton_tolerance: float = 1e-10
+    newton_iterations: int = 25
 
 
 @dataclass
@@ -207,7 +211,7 @@ class Config:
 
 
 STAGES = ("all", "run", "plot", "verify", "repair", "continuation")
-SOLVER_METHODS = ("rk4",)
+SOLVER_METHODS = tuple(SOLVERS)
 EXECUTOR_KINDS = ("local", "distributed", "slurm", "pbs")
 #: solver settings that define the store's shape: never a grid axis
 SHAPE_SETTINGS = ("kept_periods", "max_period", "local_maxima_per_period", "steps_per_period")
@@ -294,8 +298,15 @@ def validate_settings(cfg: Config) -> None:
     _check_int(s.max_period, "solver.max_period", 1)
     _check_int(s.kept_periods, "solver.kept_periods", 2 * s.max_period)
     _check_int(s.local_maxima_per_period, "solver.local_maxima_per_period", 0, 64)
+    _check_int(s.newton_iterations, "solver.newton_iterations", 1)
+    defaults = SolverConfig()
+    for other in SOLVERS.values():
+        for name in other.own_settings:
+            if other.name != s.method and getattr(s, name) != getattr(defaults, name):
+                raise ConfigError(f"solver.{name} is a setting of solver.method = {other.name!r}, not of "
+                                  f"{s.method!r}: allowed with solver={other.name}")
     for key, value in (("solver.period_rtol", s.period_rtol), ("solver.period_atol", s.period_atol),
-                       ("solver.divergence_bound", s.divergence_bound)):
+                       ("solver.divergence_bound", s.divergence_bound), ("solver.newton_tolerance", s.newton_tolerance)):
         if not (math.isfinite(value) and value > 0):
             raise ConfigError(f"{key} = {value} is out of range: allowed a finite number > 0")
     _check_int(cfg.chunk_points, "chunk_points", 1)

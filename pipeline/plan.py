@@ -18,6 +18,8 @@ import yaml
 from gearmodels import RK4Settings
 from gearmodels.integrate import ACCURACY_LIMIT, step_refusal, steps_needed
 from gearmodels.models import get_model
+from gearmodels.models.base import ModelError
+from gearmodels.solvers import get_solver, selected_settings
 from gearmodels.params import ParameterError
 from pipeline.config import AnalysisConfig, Config, ConfigError, ContinuationConfig, SolverConfig, validate_settings
 from pipeline.grid import Grid, auto_chunk_shape, axis_length, build_grid
@@ -84,6 +86,12 @@ def rk4_settings(s: SolverConfig) -> RK4Settings:
                        max_local_maxima=s.local_maxima_per_period)
 
 
+def solver_settings(s: SolverConfig):
+    """The selected solver (``solver.method``) and its settings."""
+    solver = get_solver(s.method)
+    return solver, solver.make_settings({**asdict(rk4_settings(s)), **asdict(s)})
+
+
 def store_bytes(n_points: int, n_state: int, solver: SolverConfig, n_series: int, n_output: int = 0,
                 n_records: int = 0) -> int:
     """Uncompressed size of a store: its upper bound on disk (``n_records``: the model's own per-period
@@ -105,6 +113,14 @@ def make_plan(cfg: Config) -> StudyPlan:
         model = get_model(cfg.model.name)
     except KeyError as exc:
         raise ConfigError(f"model.name: {exc.args[0]}") from None
+    solver = get_solver(cfg.solver.method)
+    try:
+        solver.check_model(model)
+    except ModelError as exc:
+        raise ConfigError(f"solver.method = {solver.name!r}: {exc}") from None
+    if cfg.analysis.lyapunov and solver.name != "rk4":
+        raise ConfigError(f"analysis.lyapunov integrates the variational equations with RK4, not with solver.method "
+                          f"= {solver.name!r}: allowed solver=rk4, or analysis.lyapunov=false")
     if cfg.analysis.lyapunov and (model.jacobian is None or (model.field_jumps and model.switching is None)):
         raise ConfigError(f"analysis.lyapunov needs the model's jacobian (and switching functions where its field "
                           f"jumps): model {model.name!r} does not declare them")
@@ -115,7 +131,7 @@ def make_plan(cfg: Config) -> StudyPlan:
     params = {**model.params.defaults(), **fixed}
     initial = _initial_state(cfg, model)
     grid = build_grid(cfg.study, model, cfg.solver, cfg.chunk_points)
-    _check_combinations(model, params, grid, cfg.solver)
+    _check_combinations(model, params, grid, cfg.solver, solver.study_limit)
     series = tuple(grid_point(f"study.series[{i}]", point, grid) for i, point in enumerate(cfg.study.series))
     poincare_points = tuple(grid_point(f"study.plots.poincare_points[{i}]", point, grid)
                             for i, point in enumerate(cfg.study.plots.poincare_points))
@@ -127,7 +143,8 @@ def make_plan(cfg: Config) -> StudyPlan:
         "study": {"axes": _jsonable({a.name: {"param": a.param, "values": list(a.values), "cases": a.cases}
                                      for a in grid.axes}),
                   "series": [list(p) for p in series]},
-        "solver": asdict(cfg.solver),
+        # the selected solver's settings: the hashes of rk4 stores stay as they were
+        "solver": selected_settings(cfg.solver.method, asdict(cfg.solver)),
         # absent when off: the hashes of stores without analyses stay as they were
         **({"analysis": asdict(cfg.analysis)} if analyses_on(cfg.analysis) else {}),
     }
@@ -136,7 +153,7 @@ def make_plan(cfg: Config) -> StudyPlan:
     digest = hashlib.sha256(json.dumps(hashed, sort_keys=True).encode()).hexdigest()
     resolved = {"model": {"name": model.name, "params": _jsonable(params),
                           "initial_state": dict(zip(model.state_names, initial))},
-                "study": _jsonable(asdict(cfg.study)), "solver": asdict(cfg.solver),
+                "study": _jsonable(asdict(cfg.study)), "solver": selected_settings(cfg.solver.method, asdict(cfg.solver)),
                 "analysis": asdict(cfg.analysis)}
     table_points = tuple(grid_point(f"study.plots.table_points[{i}]", point, grid)
                          for i, point in enumerate(cfg.study.plots.table_points))
@@ -181,9 +198,11 @@ def _initial_state(cfg: Config, model) -> tuple[float, ...]:
 _CHECK_BLOCK = 65536
 
 
-def _check_combinations(model, params: dict[str, Any], grid: Grid, solver: SolverConfig) -> None:
+def _check_combinations(model, params: dict[str, Any], grid: Grid, solver: SolverConfig,
+                        limit: float | None = ACCURACY_LIMIT) -> None:
     """Cross-parameter checks (e.g. stiffness harmonics) and the step size of every grid point
-    (against :data:`gearmodels.integrate.ACCURACY_LIMIT`), before any work.
+    (against the solver's ``limit`` on ``|lambda| h``, :data:`gearmodels.integrate.ACCURACY_LIMIT`
+    for RK4; None: no step check), before any work.
 
     The grid is walked in blocks of :data:`_CHECK_BLOCK` points, so a huge grid is never expanded
     at once. ``solver.steps_per_period`` is never a grid axis (it shapes the store), so one step
@@ -198,16 +217,18 @@ def _check_combinations(model, params: dict[str, Any], grid: Grid, solver: Solve
             lanes = model.lane_arrays({**params, **values})
         except ParameterError as exc:
             raise ConfigError(str(exc)) from None
+        if limit is None:
+            continue
         # lanes are one per point, or a single one when only initial states vary
         n_points = math.prod(block.shape)
-        needed, rate = (np.broadcast_to(a, (n_points,)) for a in steps_needed(model, lanes, ACCURACY_LIMIT))
+        needed, rate = (np.broadcast_to(a, (n_points,)) for a in steps_needed(model, lanes, limit))
         lane = int(needed.argmax())
         if needed[lane] > solver.steps_per_period and (worst is None or needed[lane] > worst[0]):
             omega = float(np.broadcast_to(lanes[model.frequency], (n_points,))[lane])
             worst = (int(needed[lane]), omega, float(rate[lane]), _point_label(blocks, block.region, lane))
     if worst is not None:
         needed, omega, rate, where = worst
-        raise ConfigError(step_refusal(model, solver.steps_per_period, needed, omega, rate, ACCURACY_LIMIT,
+        raise ConfigError(step_refusal(model, solver.steps_per_period, needed, omega, rate, limit,
                                        f" (grid point {where})"))
 
 

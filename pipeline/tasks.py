@@ -15,8 +15,7 @@ from gearmodels import detect_period, series_outputs
 from gearmodels.analysis.classify import MotionRule, classify_lanes
 from gearmodels.integrate import STATUS_OK
 from gearmodels.analysis.lyapunov import LyapunovSettings, lyapunov_spectrum
-from gearmodels.analysis.sweeps import integrate_lines
-from pipeline.plan import StudyPlan, rk4_settings
+from pipeline.plan import StudyPlan, solver_settings
 from pipeline.fingerprint import code_fingerprint
 from pipeline.store import is_done, write_chunk
 
@@ -49,9 +48,10 @@ def compute_chunk(plan: StudyPlan, chunk_id: int) -> tuple[dict[str, np.ndarray]
             lanes_of_series[slot] = int(np.ravel_multi_index(local, chunk.shape))
     params = plan.model.with_lanes({**plan.params, **values}, int(np.prod(chunk.shape)))
     # fresh points are one step of every lane; a continued sweep walks whole lines of the chunk
-    out = integrate_lines(plan.model, params, rk4_settings(solver),
-                          grid.initial_states(chunk.region, plan.initial_state, plan.model.state_names),
-                          grid.sweep_order(chunk.region), series_lanes=list(lanes_of_series.values()))
+    integrator, settings = solver_settings(solver)
+    out = integrator.integrate_lines(plan.model, params, settings,
+                                     grid.initial_states(chunk.region, plan.initial_state, plan.model.state_names),
+                                     grid.sweep_order(chunk.region), series_lanes=list(lanes_of_series.values()))
     obs = plan.model.observable
     period = detect_period(out.poincare[:, :, obs], out.x_max, out.x_min, solver.max_period,
                            rtol=solver.period_rtol, atol=solver.period_atol)

@@ -20,14 +20,15 @@ from gearmodels.integrate import STATUS_OK, Response, RK4Settings, integrate_lan
 
 
 def integrate_lines(model, params: dict, settings: RK4Settings, initial_state: np.ndarray, order: np.ndarray,
-                    series_lanes=()) -> Response:
+                    series_lanes=(), integrate=integrate_lanes) -> Response:
     """Integrate every lane of ``params``, line by line in the order ``order`` gives.
 
     ``order`` is ``(steps, lines)``: ``order[k, j]`` is the lane that line ``j`` integrates at step
     ``k``, from the final state of lane ``order[k - 1, j]`` (step 0 and the lane after a diverged
     one: from that lane's own ``initial_state``, ``(n_state,)`` or ``(n_state, L)``). Every lane
     appears once. ``params`` and ``series_lanes`` are as for :func:`integrate_lanes`; the returned
-    records are per lane, as if the lanes had been integrated in one call.
+    records are per lane, as if the lanes had been integrated in one call. ``integrate`` is the
+    solver's :func:`~gearmodels.integrate.integrate_lanes` (``gearmodels.solvers``).
     """
     n_state = len(model.states)
     initial = np.asarray(initial_state, dtype=float).reshape(n_state, -1)
@@ -38,14 +39,14 @@ def integrate_lines(model, params: dict, settings: RK4Settings, initial_state: n
     if order.ndim != 2 or np.sort(order, axis=None).tolist() != list(range(n_lanes)):
         raise ValueError(f"order must be (steps, lines) holding every lane 0..{n_lanes - 1} once")
     if order.shape[0] == 1:
-        return integrate_lanes(model, params, settings, initial, series_lanes)
+        return integrate(model, params, settings, initial, series_lanes)
     out = Response.empty(model, n_lanes, settings, len(series_lanes))
     slot_of_lane = {int(lane): slot for slot, lane in enumerate(series_lanes)}
     state = initial[:, order[0]]
     for k, step in enumerate(order):
         picked = {name: v[step] if isinstance(v, np.ndarray) else v for name, v in params.items()}
         here = [j for j, lane in enumerate(step) if int(lane) in slot_of_lane]
-        part = integrate_lanes(model, picked, settings, state, series_lanes=here)
+        part = integrate(model, picked, settings, state, series_lanes=here)
         out.take(step, part)
         for i, j in enumerate(here):
             out.series[slot_of_lane[int(step[j])]] = part.series[i]

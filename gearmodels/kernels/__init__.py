@@ -27,9 +27,9 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from gearmodels.kernels import orbit, rk4, saltation, tangent, unrolled
+from gearmodels.kernels import newmark, orbit, rk4, saltation, tangent, unrolled
 
-_BODIES = (rk4, saltation, tangent, orbit)
+_BODIES = (rk4, newmark, saltation, tangent, orbit)
 
 #: relative step of the finite-difference Jacobian: the cube root of the machine epsilon balances
 #: the truncation error of a central difference against rounding
@@ -75,13 +75,15 @@ class OrbitFunctions:
 
 @dataclass(frozen=True)
 class ModelKernels:
-    """A model's compiled kernels: ``state`` (:func:`gearmodels.kernels.rk4.advance`), ``tangent``
+    """A model's compiled kernels: ``state`` (:func:`gearmodels.kernels.rk4.advance`), ``newmark``
+    (:func:`gearmodels.kernels.newmark.advance_newmark`, second-order models), ``tangent``
     (:func:`gearmodels.kernels.tangent.tangent`) and the orbit integrator's ``orbit`` functions;
     numba compiles each on its first call."""
 
     state: object
     tangent: object
     orbit: OrbitFunctions
+    newmark: object
 
 
 @cache
@@ -119,11 +121,13 @@ def model_kernels(model) -> ModelKernels:
     if id(model) in _BUILT:
         return _BUILT[id(model)]
     sizes = model.check_functions()
+    positions, velocities = model.second_order_pairs()
     namespace: dict = {}
     for body in _BODIES:
         namespace.update(vars(body))
     bound = dict(_N_STATE=sizes.states, _N_CONSTANTS=sizes.constants, _N_TABLES=sizes.tables, _TILE=rk4.TILE,
-                 _FIELD_JUMPS=model.field_jumps, _FD_STEP=FD_STEP)
+                 _FIELD_JUMPS=model.field_jumps, _FD_STEP=FD_STEP, _N_DOF=len(positions),
+                 _POSITIONS=positions or (0,), _VELOCITIES=velocities or (0,))
     functions = {slot: function for slot, function in
                  (("rhs", model.rhs), ("jacobian", model.jacobian), ("switching", model.switching),
                   ("quantities", model.quantities)) if function}
@@ -133,7 +137,8 @@ def model_kernels(model) -> ModelKernels:
     source = (unrolled.state_helpers(sizes.states, sizes.constants, sizes.tables)
               + unrolled.tangent_helpers(sizes.states, sizes.tables)
               + unrolled.orbit_helpers(sizes.states, sizes.constants, sizes.tables)
-              + unrolled.record_subjects(sizes.states, sizes.quantities))
+              + unrolled.record_subjects(sizes.states, sizes.quantities)
+              + unrolled.newmark_helpers(sizes.states))
     if model.jacobian is None:
         source += unrolled.finite_difference_jacobian(sizes.states)
     exec(compile(source, f"<kernel helpers of model {model.name}>", "exec"), namespace)
@@ -144,7 +149,8 @@ def model_kernels(model) -> ModelKernels:
                 namespace[name] = _compiled_copy(func, namespace, f"{name}_{model.name}_{tag}")
     built = ModelKernels(state=namespace["advance"], tangent=namespace["tangent"],
                          orbit=OrbitFunctions(*(namespace[f"orbit_{kind}"]
-                                                for kind in ("step", "run", "switching", "rhs", "saltation"))))
+                                                for kind in ("step", "run", "switching", "rhs", "saltation"))),
+                         newmark=namespace["advance_newmark"])
     _BUILT[id(model)] = built
     return built
 

@@ -46,7 +46,6 @@ def advance(y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index
 def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index, groups,
                   poincare, records, peaks, series, status, ybuf, Pt, tvt, h, active, q, d):
     M = dt.shape[0]
-    N = uniform_index.shape[0]
     L = _load_tile(t0, y, P, tv, dt, status, ybuf, M, Pt, tvt, h, active)
     for p in range(n_transient + n_kept):
         ybuf[0] = ybuf[M]
@@ -62,33 +61,47 @@ def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uni
                 k3 = rhs(_axpy(y0, half, k2), par, mid)
                 k4 = rhs(_axpy(y0, step, k3), par, _load_tables(tvt, m, 2, lane))
                 _store_rk4(ybuf, m + 1, lane, y0, h[1, m, lane], k1, k2, k3, k4)
-        kept = p - n_transient
-        for lane in range(L):
-            if not active[lane]:
-                continue
-            finite = True
-            for i in range(_N_STATE):
-                if not np.abs(ybuf[M, i, lane]) <= bound:
-                    finite = False
-            if not finite:
-                status[t0 + lane] = 1
-                active[lane] = False
-                ybuf[M, :, lane] = 0.0
-                h[:, :, lane] = 0.0
-        if kept < 0:
+        _close_period(t0, L, p - n_transient, ybuf, M, tvt, Pt, h, active, bound, series_slot, uniform_index,
+                      groups, poincare, records, peaks, series, status, q, d)
+    _unload_tile(t0, L, y, ybuf, M)
+
+
+@kernel_body(inline=True)
+def _close_period(t0, L, kept, ybuf, M, tvt, Pt, h, active, bound, series_slot, uniform_index, groups,
+                  poincare, records, peaks, series, status, q, d):
+    # After every period of a tile, whatever the solver that stepped it: freeze the lanes that left
+    # the bound, then (kept periods) the records, the Poincare sample and the series samples.
+    N = uniform_index.shape[0]
+    for lane in range(L):
+        if not active[lane]:
             continue
-        _period_records(ybuf, tvt, Pt, h[0], active, t0, kept, groups, records, peaks, q, d)
-        for lane in range(L):
-            if not active[lane]:
-                continue
-            out = t0 + lane
-            for i in range(_N_STATE):
-                poincare[out, kept, i] = ybuf[M, i, lane]
-            slot = series_slot[out]
-            if slot >= 0:
-                for j in range(N):
-                    for i in range(_N_STATE):
-                        series[slot, kept * N + j, i] = ybuf[uniform_index[j, out], i, lane]
+        finite = True
+        for i in range(_N_STATE):
+            if not np.abs(ybuf[M, i, lane]) <= bound:
+                finite = False
+        if not finite:
+            status[t0 + lane] = 1
+            active[lane] = False
+            ybuf[M, :, lane] = 0.0
+            h[:, :, lane] = 0.0
+    if kept < 0:
+        return
+    _period_records(ybuf, tvt, Pt, h[0], active, t0, kept, groups, records, peaks, q, d)
+    for lane in range(L):
+        if not active[lane]:
+            continue
+        out = t0 + lane
+        for i in range(_N_STATE):
+            poincare[out, kept, i] = ybuf[M, i, lane]
+        slot = series_slot[out]
+        if slot >= 0:
+            for j in range(N):
+                for i in range(_N_STATE):
+                    series[slot, kept * N + j, i] = ybuf[uniform_index[j, out], i, lane]
+
+
+@kernel_body(inline=True)
+def _unload_tile(t0, L, y, ybuf, M):
     for lane in range(L):
         for i in range(_N_STATE):
             y[i, t0 + lane] = ybuf[M, i, lane]

@@ -12,6 +12,9 @@ _N_STATE = _N_CONSTANTS = _N_TABLES = 0  # the model's state count, constant row
 _TILE = 32  # lanes per tile; the builder sets the real value (gearmodels.kernels.rk4.TILE)
 _FIELD_JUMPS = False  # the model's vector field jumps on a switching surface (saltation needed)
 _FD_STEP = 0.0  # relative step of the finite-difference Jacobian
+# a second-order model's (Model.second_order) degrees of freedom and their position and velocity states
+_N_DOF = 0
+_POSITIONS = _VELOCITIES = (0,)
 
 
 def _unbound(*args):
@@ -25,3 +28,4 @@ rhs = jacobian = switching = quantities = _unbound
 _load_state = _load_constants = _load_tables = _axpy = _store_rk4 = _unbound
 _load_tangent = _matmul = _axpy_tangent = _store_tangent = _state_tuple = _nudged = _lagrange_tables = _unbound
 _orbit_state = _orbit_constants = _orbit_tables = _subject = _unbound
+_spill_state = _spill_jacobian = _unbound

@@ -99,6 +99,23 @@ def {name}(a):
 """ for name, n in (("_orbit_state", n_state), ("_orbit_constants", n_constants), ("_orbit_tables", n_tables)))
 
 
+def newmark_helpers(n_state: int) -> str:
+    """Copies of a state-sized tuple into a 1-D array and of the Jacobian's entries into an
+    ``(n_state, n_state)`` array, so that the Newmark kernel indexes them by the model's pairs."""
+    state = "\n".join(f"    a[{i}] = t[{i}]" for i in range(n_state))
+    entries = "\n".join(f"    a[{i}, {j}] = J[{i * n_state + j}]" for i in range(n_state) for j in range(n_state))
+    return f"""
+@_inline
+def _spill_state(a, t):
+{state}
+
+
+@_inline
+def _spill_jacobian(a, J):
+{entries}
+"""
+
+
 def finite_difference_jacobian(n_state: int) -> str:
     """A Jacobian by differences of ``rhs``, for a model that writes none.
 

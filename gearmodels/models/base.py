@@ -148,6 +148,10 @@ class Model:
     * ``quantity_rows``, ``quantities(y, p, c)``: optional, named quantities of one lane (numba, like
       ``rhs``) that ``records`` may reduce besides the states.
     * ``records``: the model's own per-period :class:`Record` s, besides the observable's.
+    * ``second_order``: the ``(position, velocity)`` state pairs of a model that is second order,
+      ``x' = v``, ``v' = a(x, v, tau)`` with the accelerations ``a`` the velocity rows of ``rhs``
+      (the mass matrix is the identity in the model's own mass-normalised form). Implicit
+      second-order solvers (Newmark, ``gearmodels.solvers``) need it; empty: first order only.
     """
 
     name: str
@@ -176,6 +180,7 @@ class Model:
     quantity_rows: tuple = ()
     quantities: Callable | None = None
     records: tuple[Record, ...] = ()
+    second_order: tuple[tuple[int, int], ...] = ()
 
     def __post_init__(self):
         # every step is checked against the model's fastest mode: a model cannot opt out
@@ -213,6 +218,27 @@ class Model:
             raise ModelError(f"model {self.name!r}: record names repeat: {', '.join(names)}")
         table = np.array(list(groups.values()), dtype=np.int64).reshape(-1, GROUP_COLUMNS)
         return RecordPlan(table, tuple(scalar), tuple(peaks))
+
+    def second_order_pairs(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
+        """The position and the velocity states of ``second_order``, once checked: every state in
+        exactly one pair, and each position's ``rhs`` row its velocity (evaluated as Python at a
+        sample point); ``((), ())`` for a model that declares no pairs."""
+        positions = tuple(int(pair[0]) for pair in self.second_order)
+        velocities = tuple(int(pair[1]) for pair in self.second_order)
+        if not self.second_order:
+            return positions, velocities
+        n = len(self.states)
+        if sorted(positions + velocities) != list(range(n)):
+            raise ModelError(f"model {self.name!r}: second_order = {self.second_order} must hold each of its "
+                             f"{n} states once, as (position, velocity) pairs")
+        sizes = self.sizes
+        y = tuple(1.0 + 0.125 * i for i in range(n))
+        dy = getattr(self.rhs, "py_func", self.rhs)(y, (0.5,) * sizes.constants, (0.25,) * sizes.tables)
+        for x, v in self.second_order:
+            if dy[x] != y[v]:
+                raise ModelError(f"model {self.name!r}: second_order pair ({x}, {v}): rhs row {x} "
+                                 f"({self.states[x].name}') is not state {v} ({self.states[v].name})")
+        return positions, velocities
 
     @property
     def sizes(self) -> Sizes:

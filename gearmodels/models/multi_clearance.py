@@ -234,4 +234,5 @@ MODEL = Model(
     output_values=output_values,
     jacobian=jacobian,
     switching=switching,
+    second_order=((0, 1), (2, 3), (4, 5)),
 )

@@ -152,4 +152,5 @@ MODEL = Model(
     output_values=output_values,
     jacobian=jacobian,
     switching=switching,
+    second_order=((0, 1),),
 )

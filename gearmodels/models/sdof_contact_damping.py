@@ -85,5 +85,6 @@ MODEL = Model(
     output_values=output_values,
     jacobian=jacobian,
     switching=switching,
+    second_order=((0, 1),),
     field_jumps=True,
 )

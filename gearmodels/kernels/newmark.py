@@ -1,0 +1,135 @@
+"""The Newmark lane kernel: implicit average-acceleration steps of many lanes at once.
+
+Newmark-beta with ``beta = 1/4``, ``gamma = 1/2`` (the trapezoidal rule on the accelerations) on a
+second-order model (``Model.second_order``: positions ``x``, velocities ``v``, accelerations
+``a(x, v, tau)`` the velocity rows of ``rhs``), over a step ``h`` from node ``m`` to ``m + 1``:
+
+    x1 = x0 + h v0 + h^2 / 4 (a0 + a1)        v1 = v0 + h / 2 (a0 + a1)        a1 = a(x1, v1, tau1)
+
+``a0`` is the model's acceleration at the step's start (its tables at stage 0), ``a1`` is found by
+Newton-Raphson on ``R(a1) = a1 - a(x1(a1), v1(a1), tau1)`` with the tables at stage 2 (the step's
+end) and the matrix ``dR/da1 = I - h^2/4 da/dx - h/2 da/dv`` from the model's ``jacobian`` (the
+finite-difference one where the model writes none). The same step nodes, tables, records and
+divergence test as the RK4 kernel (:mod:`gearmodels.kernels.rk4`), so the two fill the same
+:class:`gearmodels.integrate.Response`; see docs/models.md, "Newmark solver".
+
+Lanes are stepped one after another inside a tile: the number of Newton iterations differs per
+lane, and each lane stops on its own criterion so that its result never depends on the other lanes
+of its tile (chunking). A lane whose iteration does not converge within ``max_iterations`` gets a
+NaN state, which the period's end marks diverged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gearmodels.kernels.body import kernel_body
+from gearmodels.kernels.rk4 import _close_period, _load_tile, _unload_tile
+from gearmodels.kernels.slots import (_N_CONSTANTS, _N_DOF, _N_STATE, _N_TABLES, _POSITIONS, _TILE, _VELOCITIES,
+                                      _load_constants, _load_state, _load_tables, _spill_jacobian, _spill_state,
+                                      jacobian, rhs)
+
+#: the average-acceleration parameters: unconditionally stable and second order, with no numerical
+#: damping (every other choice loses one of the first two)
+BETA, GAMMA = 0.25, 0.5
+
+
+@kernel_body()
+def advance_newmark(y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index, groups,
+                    poincare, records, peaks, series, status, tolerance, max_iterations):
+    """:func:`gearmodels.kernels.rk4.advance`'s arguments and outputs, then the Newton iteration's
+    relative ``tolerance`` on the update of the accelerations and its ``max_iterations``."""
+    M = dt.shape[0]
+    ybuf = np.empty((M + 1, _N_STATE, _TILE))
+    Pt = np.empty((_N_CONSTANTS, _TILE))
+    tvt = np.empty((M, 3, _N_TABLES, _TILE))
+    h = np.empty((2, M, _TILE))
+    active = np.zeros(_TILE, dtype=np.bool_)
+    q, d = np.empty((2, _TILE)), np.empty((2, _TILE))
+    # one lane's Newton scratch: accelerations at the step's ends, rhs, Jacobian, augmented matrix
+    a0, a1 = np.empty(max(_N_DOF, 1)), np.empty(max(_N_DOF, 1))
+    f = np.empty(_N_STATE)
+    J = np.empty((_N_STATE, _N_STATE))
+    S = np.empty((max(_N_DOF, 1), _N_DOF + 1))
+    for t0 in range(0, y.shape[1], _TILE):
+        L = _load_tile(t0, y, P, tv, dt, status, ybuf, M, Pt, tvt, h, active)
+        for p in range(n_transient + n_kept):
+            ybuf[0] = ybuf[M]
+            for m in range(M):
+                for lane in range(_TILE):
+                    _newmark_step(ybuf, m, lane, h[0, m, lane], Pt, tvt, tolerance, max_iterations, a0, a1, f, J, S)
+                # memory states (models that declare them) are updated here after each step, as in rk4
+            _close_period(t0, L, p - n_transient, ybuf, M, tvt, Pt, h, active, bound, series_slot, uniform_index,
+                          groups, poincare, records, peaks, series, status, q, d)
+        _unload_tile(t0, L, y, ybuf, M)
+
+
+@kernel_body(inline=True)
+def _newmark_step(ybuf, m, lane, step, Pt, tvt, tolerance, max_iterations, a0, a1, f, J, S):
+    # one lane's step from node m to m + 1 (written into ybuf[m + 1])
+    par = _load_constants(Pt, lane)
+    start, end = _load_tables(tvt, m, 0, lane), _load_tables(tvt, m, 2, lane)
+    _spill_state(f, rhs(_load_state(ybuf, m, lane), par, start))
+    for k in range(_N_DOF):
+        a0[k] = f[_VELOCITIES[k]]
+        a1[k] = a0[k]  # predictor: the acceleration stays
+    converged = False
+    for _ in range(max_iterations):
+        _newmark_state(ybuf, m, lane, step, a0, a1)
+        y1 = _load_state(ybuf, m + 1, lane)
+        _spill_state(f, rhs(y1, par, end))
+        _spill_jacobian(J, jacobian(y1, par, end))
+        for k in range(_N_DOF):
+            row = _VELOCITIES[k]
+            for l in range(_N_DOF):
+                S[k, l] = ((1.0 if k == l else 0.0) - BETA * step * step * J[row, _POSITIONS[l]]
+                           - GAMMA * step * J[row, _VELOCITIES[l]])
+            S[k, _N_DOF] = a1[k] - f[row]
+        _solve_augmented(S)
+        change, size = 0.0, 0.0
+        for k in range(_N_DOF):
+            a1[k] -= S[k, _N_DOF]
+            change = max(change, abs(S[k, _N_DOF]))
+            size = max(size, abs(a1[k]))
+        if change <= tolerance * (1.0 + size):
+            converged = True
+            break
+    _newmark_state(ybuf, m, lane, step, a0, a1)
+    if not converged:
+        for i in range(_N_STATE):
+            ybuf[m + 1, i, lane] = np.nan
+
+
+@kernel_body(inline=True)
+def _newmark_state(ybuf, m, lane, step, a0, a1):
+    # positions and velocities at node m + 1 from the accelerations at both ends (the Newmark update)
+    for k in range(_N_DOF):
+        x, v = _POSITIONS[k], _VELOCITIES[k]
+        total = a0[k] + a1[k]
+        ybuf[m + 1, x, lane] = ybuf[m, x, lane] + step * ybuf[m, v, lane] + BETA * step * step * total
+        ybuf[m + 1, v, lane] = ybuf[m, v, lane] + GAMMA * step * total
+
+
+@kernel_body(inline=True)
+def _solve_augmented(S):
+    # Gaussian elimination with partial pivoting on the augmented (n, n + 1) matrix; the solution
+    # ends in its last column. dR/da1 is the identity plus h-weighted Jacobian blocks: regular for
+    # every step of a damped, stable model (a singular one gives NaN, hence a diverged lane)
+    n = S.shape[1] - 1
+    for col in range(n):
+        pivot = col
+        for r in range(col + 1, n):
+            if abs(S[r, col]) > abs(S[pivot, col]):
+                pivot = r
+        if pivot != col:
+            for c in range(col, n + 1):
+                S[col, c], S[pivot, c] = S[pivot, c], S[col, c]
+        for r in range(col + 1, n):
+            factor = S[r, col] / S[col, col]
+            for c in range(col, n + 1):
+                S[r, c] -= factor * S[col, c]
+    for r in range(n - 1, -1, -1):
+        total = S[r, n]
+        for c in range(r + 1, n):
+            total -= S[r, c] * S[c, n]
+        S[r, n] = total / S[r, r]

@@ -13,9 +13,9 @@ finite-difference one where the model writes none). The same step nodes, tables,
 divergence test as the RK4 kernel (:mod:`gearmodels.kernels.rk4`), so the two fill the same
 :class:`gearmodels.integrate.Response`; see docs/models.md, "Newmark solver".
 
-Lanes are stepped one after another inside a tile: the number of Newton iterations differs per
-lane, and each lane stops on its own criterion so that its result never depends on the other lanes
-of its tile (chunking). A lane whose iteration does not converge within ``max_iterations`` gets a
+Lanes are stepped one after another inside a tile (padding and diverged lanes are skipped): the
+number of Newton iterations differs per lane, and each lane stops on its own criterion so that its
+result never depends on the other lanes of its tile (chunking). A lane whose iteration does not converge within ``max_iterations`` gets a
 NaN state, which the period's end marks diverged.
 """
 
@@ -57,7 +57,12 @@ def advance_newmark(y, P, tv, dt, n_transient, n_kept, bound, series_slot, unifo
             ybuf[0] = ybuf[M]
             for m in range(M):
                 for lane in range(_TILE):
-                    _newmark_step(ybuf, m, lane, h[0, m, lane], Pt, tvt, tolerance, max_iterations, a0, a1, f, J, S)
+                    if active[lane]:
+                        _newmark_step(ybuf, m, lane, h[0, m, lane], Pt, tvt, tolerance, max_iterations,
+                                      a0, a1, f, J, S)
+                    else:  # padding and diverged lanes stay frozen, without a Newton iteration
+                        for i in range(_N_STATE):
+                            ybuf[m + 1, i, lane] = ybuf[m, i, lane]
                 # memory states (models that declare them) are updated here after each step, as in rk4
             _close_period(t0, L, p - n_transient, ybuf, M, tvt, Pt, h, active, bound, series_slot, uniform_index,
                           groups, poincare, records, peaks, series, status, q, d)

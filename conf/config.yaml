@@ -29,10 +29,9 @@ analysis:
   lyapunov: false
   # period, quasi-periodic, chaotic, diverged per point; needs lyapunov and solver.kept_periods >= 1000
   classify: false
-  # from the state the records end in (on their attractor): periods for the tangent vectors to settle
-  transient_periods: 100
-  averaging_periods: 1000
-  renormalize_every: 1
+  # transient_periods (100: from the state the records end in, on their attractor, periods for the
+  # tangent vectors to settle), averaging_periods (1000) and renormalize_every (1) are declared,
+  # with their ranges, in gearmodels/settings.py
   lyapunov_tol: 2.0e-3        # |lambda_1| <= tol (per unit tau) counts as zero
   zero_one_threshold: 0.5     # the 0-1 test's K above it counts as chaotic
   zero_one_frequencies: 32    # random c in (pi/5, 4 pi/5), median K

@@ -21,23 +21,13 @@ import numpy as np
 
 from gearmodels.models.base import RecordPlan
 from gearmodels.params import ParameterError
+from gearmodels.settings import RK4Settings
 
 #: status codes stored per lane
 STATUS_OK = 0
 STATUS_DIVERGED = 1
 
 _CHUNK = 256  # lanes per call of the kernel
-
-@dataclass(frozen=True)
-class RK4Settings:
-    """Fixed-step RK4 settings shared by every lane of one call."""
-
-    steps_per_period: int = 256
-    transient_periods: int = 300
-    kept_periods: int = 100
-    divergence_bound: float = 1e6
-    max_local_maxima: int = 0
-
 
 @dataclass
 class Response:
@@ -200,6 +190,7 @@ class LaneChunk:
     tables: np.ndarray  # (M, 3, n_tv, l)
     dt: np.ndarray  # (M, l), step lengths in tau
     uniform_index: np.ndarray  # (N, l), the node of each uniform sample
+    nodes: np.ndarray  # (M + 1, l), the step nodes in cycles
 
 
 @dataclass
@@ -238,12 +229,18 @@ def prepare_lanes(model, params: dict, steps_per_period: int) -> PreparedLanes:
         b = min(a + _CHUNK, n_lanes)
         chunk = {name: value[..., a:b] for name, value in lanes.items()}
         nodes, uniform_index = step_nodes(steps_per_period, model.switching_phases(chunk))
-        start, end = nodes[:-1], nodes[1:]
-        dt = (end - start) * (2.0 * np.pi / chunk[model.frequency])
-        stages = np.stack([start, 0.5 * (start + end), end], axis=1)  # (M, 3, L)
-        chunks.append(LaneChunk(a, b, model.kernel_constants(chunk), model.kernel_tables(chunk, stages, start, end),
-                                np.ascontiguousarray(dt), np.ascontiguousarray(uniform_index)))
+        chunks.append(LaneChunk(a, b, *tabulate(model, chunk, nodes), np.ascontiguousarray(uniform_index), nodes))
     return PreparedLanes(model, lanes, steps_per_period, chunks)
+
+
+def tabulate(model, lanes: dict, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kernel's constants ``(n_p, L)``, tables ``(M, 3, n_tv, L)`` and step lengths in tau
+    ``(M, L)`` of ``lanes`` on the step ``nodes`` ``(M + 1, L)`` (cycles)."""
+    start, end = nodes[:-1], nodes[1:]
+    dt = (end - start) * (2.0 * np.pi / lanes[model.frequency])
+    stages = np.stack([start, 0.5 * (start + end), end], axis=1)  # (M, 3, L)
+    return (model.kernel_constants(lanes), model.kernel_tables(lanes, stages, start, end),
+            np.ascontiguousarray(dt))
 
 
 def advance_lanes(prepared: PreparedLanes, y: np.ndarray, settings: RK4Settings, series_lanes=(),

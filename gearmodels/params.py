@@ -8,6 +8,7 @@ range can never be enforced in one place and forgotten in another.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -70,6 +71,32 @@ class Param:
 
 
 @dataclass(frozen=True)
+class Integer:
+    """One integer setting or parameter (a count: steps, periods), in ``[lower, upper]``
+    (``upper`` None: unbounded)."""
+
+    name: str
+    default: int
+    long_name: str
+    lower: int = 0
+    upper: int | None = None
+    units: str = "1"
+
+    def allowed(self) -> str:
+        return f">= {self.lower}" if self.upper is None else f"in [{self.lower}, {self.upper}]"
+
+    def check(self, value: Any, key: str) -> int:
+        """Return ``value`` as int, or raise ParameterError naming ``key`` and the range."""
+        whole = isinstance(value, numbers.Integral) or (isinstance(value, numbers.Real) and float(value).is_integer())
+        if isinstance(value, bool) or not whole:
+            raise ParameterError(f"{key} = {value!r} is not an integer: allowed {self.allowed()} ({self.long_name})")
+        value = int(value)
+        if value < self.lower or (self.upper is not None and value > self.upper):
+            raise ParameterError(f"{key} = {value} is out of range: allowed {self.allowed()} ({self.long_name})")
+        return value
+
+
+@dataclass(frozen=True)
 class State:
     """One component of a model's first-order state vector."""
 
@@ -82,13 +109,13 @@ class State:
 class ParamSet:
     """An ordered collection of :class:`Param` with lookup by name."""
 
-    params: tuple[Param | Choice | Harmonics, ...]
-    by_name: dict[str, Param | Choice | Harmonics] = field(init=False, repr=False, compare=False)
+    params: tuple[Param | Integer | Choice | Harmonics, ...]
+    by_name: dict[str, Param | Integer | Choice | Harmonics] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         object.__setattr__(self, "by_name", {p.name: p for p in self.params})
 
-    def __getitem__(self, name: str) -> Param | Choice | Harmonics:
+    def __getitem__(self, name: str) -> Param | Integer | Choice | Harmonics:
         return self.by_name[name]
 
     def __contains__(self, name: str) -> bool:

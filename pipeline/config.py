@@ -25,6 +25,9 @@ from yaml import MarkedYAMLError
 
 from gearmodels.analysis.classify import MIN_SAMPLES
 from gearmodels.params import ParameterError
+from gearmodels.settings import (ANALYSIS_TRANSIENT_PERIODS, AVERAGING_PERIODS, DIVERGENCE_BOUND, KEPT_PERIODS,
+                                 MAX_LOCAL_MAXIMA, RENORMALIZE_EVERY, STEPS_PER_PERIOD, TRANSIENT_PERIODS,
+                                 check_settings)
 
 
 class ConfigError(ValueError):
@@ -117,8 +120,8 @@ class ContinuationConfig:
     min_step: float = 1e-5
     max_step: float = 0.05
     max_points: int = 400
-    steps_per_period: int = 256
-    transient_periods: int = 300
+    steps_per_period: int = STEPS_PER_PERIOD.default
+    transient_periods: int = TRANSIENT_PERIODS.default
 
 
 @dataclass
@@ -137,14 +140,16 @@ class StudyConfig:
 @dataclass
 class SolverConfig:
     method: str = "rk4"
-    steps_per_period: int = 256
-    transient_periods: int = 300
-    kept_periods: int = 100
+    # the step settings' defaults and ranges: gearmodels/settings.py (local_maxima_per_period is its
+    # max_local_maxima)
+    steps_per_period: int = STEPS_PER_PERIOD.default
+    transient_periods: int = TRANSIENT_PERIODS.default
+    kept_periods: int = KEPT_PERIODS.default
     max_period: int = 32
     period_rtol: float = 1e-6
     period_atol: float = 1e-9
-    divergence_bound: float = 1e6
-    local_maxima_per_period: int = 0
+    divergence_bound: float = DIVERGENCE_BOUND.default
+    local_maxima_per_period: int = MAX_LOCAL_MAXIMA.default
 
 
 @dataclass
@@ -155,9 +160,9 @@ class AnalysisConfig:
     classify: bool = False  # the motion type of every point (needs lyapunov and >= 1000 kept periods)
     # the exponents start from the state the records end in (on the attractor the records show,
     # also in continued sweeps); these periods let the tangent vectors settle before averaging
-    transient_periods: int = 100
-    averaging_periods: int = 1000
-    renormalize_every: int = 1
+    transient_periods: int = ANALYSIS_TRANSIENT_PERIODS.default
+    averaging_periods: int = AVERAGING_PERIODS.default
+    renormalize_every: int = RENORMALIZE_EVERY.default
     # decision rule of the classification: |lambda_1| <= lyapunov_tol (per unit tau) is zero;
     # the 0-1 test's K above zero_one_threshold is chaotic; median over zero_one_frequencies
     # random c drawn from zero_one_seed
@@ -282,6 +287,18 @@ def _check_int(value: int, key: str, lower: int, upper: int | None = None) -> No
         raise ConfigError(f"{key} = {value} is out of range: allowed {allowed}")
 
 
+def check_step_settings(section: str, values: dict[str, Any], settings: dict[str, str] | None = None) -> None:
+    """The step settings of one config ``section`` (config key -> value) through their declarations
+    (:func:`gearmodels.settings.check_settings`); ``settings`` maps a config key to its setting's
+    name where the two differ."""
+    settings = settings or {}
+    named = {settings.get(key, key): value for key, value in values.items()}
+    try:
+        check_settings(named, {settings.get(key, key): f"{section}.{key}" for key in values})
+    except ParameterError as exc:
+        raise ConfigError(str(exc)) from None
+
+
 def validate_settings(cfg: Config) -> None:
     """Checks that need no model: stage, solver, executor and path settings."""
     for key, value, allowed in (("stage", cfg.stage, STAGES), ("solver.method", cfg.solver.method, SOLVER_METHODS),
@@ -289,13 +306,14 @@ def validate_settings(cfg: Config) -> None:
         if value not in allowed:
             raise ConfigError(f"{key} = {value!r} is not allowed: one of {', '.join(allowed)}")
     s = cfg.solver
-    _check_int(s.steps_per_period, "solver.steps_per_period", 8)
-    _check_int(s.transient_periods, "solver.transient_periods", 0)
+    check_step_settings("solver", {"steps_per_period": s.steps_per_period, "transient_periods": s.transient_periods,
+                                   "kept_periods": s.kept_periods, "divergence_bound": s.divergence_bound,
+                                   "local_maxima_per_period": s.local_maxima_per_period},
+                        {"local_maxima_per_period": "max_local_maxima"})
     _check_int(s.max_period, "solver.max_period", 1)
+    # period detection compares two cycles of the longest period
     _check_int(s.kept_periods, "solver.kept_periods", 2 * s.max_period)
-    _check_int(s.local_maxima_per_period, "solver.local_maxima_per_period", 0, 64)
-    for key, value in (("solver.period_rtol", s.period_rtol), ("solver.period_atol", s.period_atol),
-                       ("solver.divergence_bound", s.divergence_bound)):
+    for key, value in (("solver.period_rtol", s.period_rtol), ("solver.period_atol", s.period_atol)):
         if not (math.isfinite(value) and value > 0):
             raise ConfigError(f"{key} = {value} is out of range: allowed a finite number > 0")
     _check_int(cfg.chunk_points, "chunk_points", 1)
@@ -331,12 +349,8 @@ def validate_settings(cfg: Config) -> None:
 def validate_analysis(cfg: Config) -> None:
     """The analysis settings, and what the classification needs of the solver."""
     a = cfg.analysis
-    _check_int(a.transient_periods, "analysis.transient_periods", 0)
-    _check_int(a.averaging_periods, "analysis.averaging_periods", 1)
-    _check_int(a.renormalize_every, "analysis.renormalize_every", 1)
-    if a.averaging_periods % a.renormalize_every:
-        raise ConfigError(f"analysis.averaging_periods = {a.averaging_periods} is not allowed: a multiple of "
-                          f"analysis.renormalize_every = {a.renormalize_every}")
+    check_step_settings("analysis", {"transient_periods": a.transient_periods, "averaging_periods": a.averaging_periods,
+                                     "renormalize_every": a.renormalize_every})
     _check_int(a.zero_one_frequencies, "analysis.zero_one_frequencies", 1)
     if not (math.isfinite(a.lyapunov_tol) and a.lyapunov_tol > 0):
         raise ConfigError(f"analysis.lyapunov_tol = {a.lyapunov_tol} is out of range: allowed a finite number > 0")
@@ -374,8 +388,7 @@ def validate_continuation(cfg: Config) -> None:
     _check_int(c.period, f"{key}.period", 1)
     _check_int(c.max_period, f"{key}.max_period", c.period)
     _check_int(c.max_points, f"{key}.max_points", 2)
-    _check_int(c.steps_per_period, f"{key}.steps_per_period", 8)
-    _check_int(c.transient_periods, f"{key}.transient_periods", 0)
+    check_step_settings(key, {"steps_per_period": c.steps_per_period, "transient_periods": c.transient_periods})
     for name, value in (("min_step", c.min_step), ("step", c.step), ("max_step", c.max_step)):
         if not (math.isfinite(value) and value > 0):
             raise ConfigError(f"{key}.{name} = {value} is out of range: allowed a finite number > 0")

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gearmodels.analysis.orbits import Flow, ShootingError, floquet_multipliers
+from gearmodels.settings import STEPS_PER_PERIOD, check_settings
 
 KINDS = ("fold", "period_doubling", "neimark_sacker", "grazing")
 
@@ -45,11 +46,14 @@ class ContinuationSettings:
     max_step: float = 0.05
     max_points: int = 400
     max_period: int = 8
-    steps_per_period: int = 256
+    steps_per_period: int = STEPS_PER_PERIOD.default
     tol: float = 1e-10
     max_newton: int = 8
     parameter_delta: float = 1e-6
     locate_tol: float = 1e-9
+
+    def __post_init__(self):
+        check_settings({"steps_per_period": self.steps_per_period})
 
 
 @dataclass

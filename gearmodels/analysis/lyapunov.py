@@ -25,32 +25,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from gearmodels import integrate
-from gearmodels.integrate import RK4Settings, advance_lanes, prepare_lanes
-
-
-@dataclass(frozen=True)
-class LyapunovSettings:
-    """Fixed-step RK4 and averaging settings of one Lyapunov computation (all lanes alike).
-
-    The exponents average over ``averaging_periods`` forcing periods after ``transient_periods``;
-    the tangent vectors (or the two trajectories' separation) are renormalised every
-    ``renormalize_every`` periods, which must divide ``averaging_periods``.
-    """
-
-    steps_per_period: int = 256
-    transient_periods: int = 300
-    averaging_periods: int = 1000
-    renormalize_every: int = 1
-    divergence_bound: float = 1e6
-
-    def __post_init__(self):
-        if self.renormalize_every < 1:
-            raise ValueError(f"renormalize_every = {self.renormalize_every}: allowed >= 1")
-        if self.averaging_periods < 1 or self.averaging_periods % self.renormalize_every:
-            raise ValueError(f"averaging_periods = {self.averaging_periods}: allowed a positive multiple "
-                             f"of renormalize_every = {self.renormalize_every}")
-        if self.transient_periods < 0:
-            raise ValueError(f"transient_periods = {self.transient_periods}: allowed >= 0")
+from gearmodels.integrate import advance_lanes, prepare_lanes
+from gearmodels.settings import LyapunovSettings, RK4Settings
 
 
 @dataclass

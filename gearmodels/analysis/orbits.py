@@ -28,6 +28,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from gearmodels.integrate import step_nodes
+from gearmodels.settings import DIVERGENCE_BOUND, ORBIT_STEPS_PER_PERIOD, check_settings
 
 #: Brent tolerances of the event time within a step (dimensionless time)
 _EVENT_XTOL, _EVENT_RTOL = 1e-15, 4.0 * np.finfo(float).eps
@@ -66,8 +67,9 @@ class Flow:
     comparison only: the multipliers are then wrong where the field jumps).
     """
 
-    def __init__(self, model, params: dict, steps_per_period: int = 512, saltation: bool = True,
-                 divergence_bound: float = 1e6):
+    def __init__(self, model, params: dict, steps_per_period: int = ORBIT_STEPS_PER_PERIOD.default,
+                 saltation: bool = True, divergence_bound: float = DIVERGENCE_BOUND.default):
+        check_settings({"steps_per_period": steps_per_period, "divergence_bound": divergence_bound})
         self.model = model
         self.params = dict(params)
         self.lanes = model.lane_arrays({k: (list(v) if isinstance(v, (list, tuple, np.ndarray)) else v)

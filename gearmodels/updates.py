@@ -59,7 +59,8 @@ def integrate_with_updates(model, params: dict, settings: RK4Settings, initial_s
             asked = update(period, np.where(out.status == STATUS_OK, y, np.nan)) or {}
             both = sorted(set(asked) & set(schedule))
             if both:
-                raise ValueError(f"update sets {both[0]} at period {period}, which the schedule sets: allowed one of them")
+                raise ValueError(f"update sets {both[0]} at period {period}, which the schedule sets: "
+                                 "allowed one of them")
             values.update({name: _per_lane(model, name, v, (n_lanes,)) for name, v in asked.items()})
         lanes.set(values, out.status == STATUS_OK, period)
         count = 1 if update is not None else next(p for p in changes if p > period) - period

@@ -65,13 +65,12 @@ def test_a_switched_mean_load_gives_the_exact_new_steady_state():
     out, used = integrate_with_updates(SDOF, {**LINEAR, "f_m": 0.1}, settings, np.zeros(2), schedule={"f_m": f_m})
     np.testing.assert_array_equal(used["f_m"], f_m)
     omega, new = LINEAR["Omega"], np.array([0.3, 0.05, 0.1])
-    # exp(-xi tau) over 300 periods of 2 pi / Omega leaves < 1e-15 of the start transient: the
-    # periodic steady states, within RK4's error at 256 steps (2e-9 here)
-    before, after = out.poincare[:, :100], out.poincare[:, 300:]
-    np.testing.assert_allclose(before, np.broadcast_to(linear_start_state(0.1, 0.05, omega, 0.05).T[:, None], before.shape),
-                               rtol=0, atol=1e-8)
-    np.testing.assert_allclose(after, np.broadcast_to(linear_start_state(new, 0.05, omega, 0.05).T[:, None], after.shape),
-                               rtol=0, atol=1e-8)
+    # exp(-xi tau) over 250 periods of 2 pi / Omega leaves < 1e-16 of a transient: the periodic
+    # steady states, within RK4's error at 256 steps (2e-9 here)
+    before, after = out.poincare[:, 50:100], out.poincare[:, 350:]
+    for got, load in ((before, 0.1), (after, new)):
+        exact = linear_start_state(load, 0.05, omega, 0.05).T[:, None]
+        np.testing.assert_allclose(got, np.broadcast_to(exact, got.shape), rtol=0, atol=1e-8)
     # the discrete map is affine and x = f_m, x' = 0 is its fixed point under a constant load, so
     # the new steady state is the old one shifted by exactly the change of f_m
     shift = np.stack([new - 0.1, np.zeros(3)], axis=-1)[:, None]

@@ -31,15 +31,15 @@ log = logging.getLogger("pipeline")
 
 
 def check_continuation(plan: StudyPlan) -> None:
-    """What needs the model and the grid: a scalar model parameter, a model with a Jacobian and
-    switching functions, the grid point ``at``, the start value inside the model's range."""
+    """What needs the model and the grid: a scalar model parameter, a model with switching
+    functions (its Jacobian may be the finite-difference one), the grid point ``at``, the start
+    value inside the model's range."""
     c = plan.continuation
     if c.parameter is None:
         return
     model = plan.model
-    if model.jacobian is None or model.switching is None:
-        raise ConfigError(f"study.continuation needs a model with jacobian and switching functions: "
-                          f"model {model.name!r} has none")
+    if model.switching is None:
+        raise ConfigError(f"study.continuation needs a model with switching functions: model {model.name!r} has none")
     decl = model.params[c.parameter] if c.parameter in model.params else None
     if not isinstance(decl, Param):
         scalars = ", ".join(p.name for p in model.params if isinstance(p, Param))

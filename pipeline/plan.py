@@ -17,7 +17,7 @@ import yaml
 
 from gearmodels import RK4Settings
 from gearmodels.integrate import ACCURACY_LIMIT, step_refusal, steps_needed
-from gearmodels.models import get_model
+from gearmodels.models import get_model, model_module
 from gearmodels.params import ParameterError
 from pipeline.config import AnalysisConfig, Config, ConfigError, ContinuationConfig, SolverConfig, validate_settings
 from pipeline.grid import Grid, auto_chunk_shape, axis_length, build_grid
@@ -46,12 +46,15 @@ class StudyPlan:
     basin_axes: tuple[str, ...] = ()  # the two initial-state axes of the basin figure, if any
     # the continuation stage's settings: outside the config hash, its results have their own
     continuation: ContinuationConfig = field(default_factory=ContinuationConfig)
+    # the module defining the model, so that a worker process in which it is not registered (a
+    # model from outside the package, registered by a call) imports it; outside the config hash
+    model_module: str | None = None
 
     @property
     def model(self):
         # looked up, never stored: a pickled model would carry its compiled kernel to the
         # workers as a fresh function that numba's cache cannot serve
-        return get_model(self.model_name)
+        return get_model(self.model_name, self.model_module)
 
     def solver_for(self, overrides: dict[str, Any] | None = None) -> SolverConfig:
         """The solver settings of a chunk: the study's, with its solver-axis values applied."""
@@ -105,9 +108,9 @@ def make_plan(cfg: Config) -> StudyPlan:
         model = get_model(cfg.model.name)
     except KeyError as exc:
         raise ConfigError(f"model.name: {exc.args[0]}") from None
-    if cfg.analysis.lyapunov and (model.jacobian is None or (model.field_jumps and model.switching is None)):
-        raise ConfigError(f"analysis.lyapunov needs the model's jacobian (and switching functions where its field "
-                          f"jumps): model {model.name!r} does not declare them")
+    if cfg.analysis.lyapunov and model.field_jumps and model.switching is None:
+        raise ConfigError(f"analysis.lyapunov needs the model's switching functions where its field jumps: "
+                          f"model {model.name!r} does not declare them")
     try:
         fixed = model.validate(dict(cfg.model.params))
     except ParameterError as exc:
@@ -143,7 +146,7 @@ def make_plan(cfg: Config) -> StudyPlan:
     return StudyPlan(cfg.study.name, model.name, params, initial, grid, cfg.solver, series,
                      yaml.safe_dump(resolved, sort_keys=False), digest, poincare_points=poincare_points,
                      basin_axes=basins, analysis=cfg.analysis, table_points=table_points,
-                     continuation=cfg.study.continuation)
+                     continuation=cfg.study.continuation, model_module=model_module(model.name))
 
 
 def analyses_on(analysis: AnalysisConfig) -> bool:

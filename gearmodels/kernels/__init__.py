@@ -71,6 +71,7 @@ class OrbitFunctions:
     switching: object
     rhs: object
     saltation: object
+    jacobian: object
 
 
 @dataclass(frozen=True)
@@ -144,7 +145,7 @@ def model_kernels(model) -> ModelKernels:
                 namespace[name] = _compiled_copy(func, namespace, f"{name}_{model.name}_{tag}")
     built = ModelKernels(state=namespace["advance"], tangent=namespace["tangent"],
                          orbit=OrbitFunctions(*(namespace[f"orbit_{kind}"]
-                                                for kind in ("step", "run", "switching", "rhs", "saltation"))))
+                                                for kind in ("step", "run", "switching", "rhs", "saltation", "jacobian"))))
     _BUILT[id(model)] = built
     return built
 

@@ -106,6 +106,18 @@ def orbit_rhs(y, P, c):
 
 
 @kernel_body(**_ORBIT)
+def orbit_jacobian(y, P, c):
+    """The model's Jacobian (hand-written, or the finite-difference one) at ``y``, ``(n, n)``."""
+    J = jacobian(_orbit_state(y), _orbit_constants(P), _orbit_tables(c))
+    n = y.shape[0]
+    out = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = J[i * n + j]
+    return out
+
+
+@kernel_body(**_ORBIT)
 def orbit_saltation(y, P, c, c_before, c_after, dtau, k, side):
     """The saltation matrix of a crossing of surface ``k`` located at ``y`` (tables ``c``; the
     tables ``dtau`` apart around it ``c_before``, ``c_after``), coming from ``side``."""

@@ -3,12 +3,10 @@ event-located orbit integrator's crossing times (tests/duffing_model.py's one-si
 
 import numpy as np
 import pytest
+from duffing_model import MODEL as DUFFING
 
 from gearmodels import RK4Settings, integrate_lanes
 from gearmodels.analysis.orbits import Flow
-from gearmodels.models import register
-
-DUFFING = register("duffing_model")
 
 # reduced to x'' + x = 0, so x = sin(tau + phi) with a contact gap d = 1/2. From phi = 0 the
 # extremes would fall on step nodes at 64 and 256 steps; phi = 2 pi 5/512 puts them 3/8 of a step

@@ -27,8 +27,9 @@ def make_config(tmp_path, *overrides):
     return apply_schema(compose([f"results_root={tmp_path}", *overrides]))
 
 
-def run_cli(*args, cwd=None, timeout=300):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+def run_cli(*args, cwd=None, timeout=300, pythonpath=()):
+    """``python -m pipeline <args>`` on this source tree (and the folders ``pythonpath``)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(map(str, (ROOT, *pythonpath)))}
     return subprocess.run([sys.executable, "-m", "pipeline", *args], capture_output=True, text=True,
                           cwd=cwd or ROOT, env=env, timeout=timeout)
 

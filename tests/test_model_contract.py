@@ -133,8 +133,9 @@ def test_jacobian_next_to_every_switching_surface_is_the_one_of_the_side_the_sta
                 continue  # next to two surfaces at once: one side of each is not one field
             exact = jacobian(z, p, c)
             reference = np.column_stack([one_sided_column(model, z, p, c, j, 1e-5) for j in range(len(z))])
-            # the finite-difference Jacobian is one-sided there (first order: 1.4e-6 for the
-            # Duffing model's cubic), a hand-written one exact
+            # the finite-difference Jacobian is one-sided there, first order (measured 1.3e-6 relative
+            # for the Duffing model's cubic, against 2.3e-11 for its central differences away from
+            # the surface), a hand-written one exact
             np.testing.assert_allclose(exact, reference, rtol=1e-5, atol=1e-5, err_msg=f"surface {k} at {z}")
             checked += 1
     assert checked >= 20
@@ -290,9 +291,10 @@ def test_finite_difference_jacobian_agrees_with_the_hand_written_one(name):
         for where, z in [("away", y)] + [("next to a surface", z) for _, z in near_surfaces(written, y, p, c, 1e-9)]:
             exact = np.array(written.jacobian(tuple(z), tuple(p), tuple(c))).reshape(len(z), len(z))
             errors[where] = max(errors[where], np.abs(compiled_jacobian(differenced)(z, p, c) - exact).max())
-    # both fields are linear on each side of every surface, so the differences are exact up to
-    # rounding on either side (measured 2.1e-10 and 1.4e-10 for sdof, 2.6e-9, 2.3e-9 for multi_clearance)
-    assert max(errors.values()) < 1e-8, errors
+    # both fields are linear on each side of every surface, so the differences (central away from
+    # the surfaces, one-sided next to them) are exact up to rounding: measured 1.2e-11 and 1.3e-11
+    # for sdof, 7.9e-11 and 1.9e-10 for multi_clearance
+    assert max(errors.values()) < 1e-9, errors
 
 
 @pytest.mark.parametrize("name, omega", [("sdof", [0.9, 1.45]), ("multi_clearance", [0.6, 0.9])])
@@ -304,5 +306,7 @@ def test_lyapunov_spectrum_with_the_finite_difference_jacobian(name, omega):
     start = np.zeros(len(get_model(name).states))
     written = lyapunov_spectrum(get_model(name), params, settings, start).exponents
     differenced = lyapunov_spectrum(FD_MODELS[name], params, settings, start).exponents
-    # measured within 1e-9 (periodic and chaotic points alike)
-    np.testing.assert_allclose(differenced, written, rtol=0, atol=1e-8)
+    # a periodic and a chaotic point each (lambda_1 = -0.0011, 0.087 for sdof; 0.015, -0.0003 for
+    # multi_clearance): measured 1.8e-14 and 6.3e-13 apart
+    assert written[:, 0].max() > 0.01
+    np.testing.assert_allclose(differenced, written, rtol=0, atol=1e-10)

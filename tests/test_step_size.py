@@ -7,7 +7,7 @@ import pytest
 import zarr
 from conftest import run_cli
 
-from gearmodels.models import available_models, get_model
+from gearmodels.models import get_model
 from gearmodels.models.base import Model
 
 # the issue's reproduction: at Omega = 0.001, 256 steps per forcing period are 2.4 steps per
@@ -95,7 +95,9 @@ LANES = {
 LANES["sdof_contact_damping"] = LANES["sdof"]
 
 
-@pytest.mark.parametrize("name", sorted(available_models()))
+# every model's bound is checked by tests/test_model_contract.py; these lanes (stiff supports,
+# heavy damping, rectangular waves) also check that the shipped models' bounds are tight
+@pytest.mark.parametrize("name", sorted(LANES))
 def test_declared_fastest_rate_bounds_the_jacobian_eigenvalues(name):
     model = get_model(name)
     lanes = model.lane_arrays(LANES[name])

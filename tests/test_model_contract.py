@@ -182,7 +182,8 @@ def test_declared_sizes_rows_and_shapes(model):
     assert set(model.tables(lanes, stages, stages[:, 0], stages[:, 2])) == set(model.table_rows._fields)
     assert model.kernel_constants(lanes).shape == (sizes.constants, n_lanes)
     assert model.kernel_tables(lanes, stages, stages[:, 0], stages[:, 2]).shape == (n_steps, 3, sizes.tables, n_lanes)
-    y, p, c = np.ones(sizes.states), model.kernel_constants(lanes)[:, 0], model.coefficients(lanes, stages[0, :1])[:, 0, 0]
+    y, p = np.ones(sizes.states), model.kernel_constants(lanes)[:, 0]
+    c = model.coefficients(lanes, stages[0, :1])[:, 0, 0]
     assert model.kernels.orbit.rhs(y, p, c).shape == (sizes.states,)
     assert compiled_jacobian(model)(y, p, c).shape == (sizes.states, sizes.states)
     if model.quantities is not None:
@@ -258,11 +259,13 @@ def test_lane_arrays_from_scalars_lists_and_per_lane_arrays(model):
     assert set(shared) == set(arrays)
     for name, value in shared.items():
         assert value.shape[-1] == 1 and arrays[name].shape == value.shape[:-1] + (n_lanes,), name
-        assert (arrays[name] == value).all() or (np.isnan(value.astype(float)).all() and np.isnan(arrays[name]).all()), name
+        unset = value.dtype != object and np.isnan(value).all() and np.isnan(arrays[name]).all()  # optional
+        assert unset or (arrays[name] == value).all(), name
     np.testing.assert_array_equal(model.kernel_constants(arrays), np.repeat(model.kernel_constants(shared), n_lanes, 1))
     harmonics = [d for d in model.params if isinstance(d, Harmonics)]
     # harmonics of different lengths per lane, zero-padded: one more (zero) term each in lane 1
-    ragged = model.lane_arrays({d.name: np.array([list(d.default), [*d.default, 0.0]], dtype=object) for d in harmonics})
+    ragged = model.lane_arrays({d.name: np.array([list(d.default), [*d.default, 0.0]], dtype=object)
+                                for d in harmonics})
     for decl in harmonics:
         assert ragged[decl.name].shape == (len(decl.default) + 1, 2)
         np.testing.assert_array_equal(ragged[decl.name][:, 0], ragged[decl.name][:, 1])

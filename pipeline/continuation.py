@@ -31,8 +31,9 @@ log = logging.getLogger("pipeline")
 
 
 def check_continuation(plan: StudyPlan) -> None:
-    """What needs the model and the grid: a scalar model parameter, a model with a Jacobian and
-    switching functions, the grid point ``at``, the start value inside the model's range."""
+    """What needs the model and the grid: a scalar model parameter, a model with switching
+    functions (its Jacobian may be the finite-difference one), the grid point ``at``, the start
+    value inside the model's range."""
     c = plan.continuation
     if c.parameter is None:
         return

@@ -78,6 +78,7 @@ class OrbitFunctions:
     rhs: object
     saltation: object
     memory: object
+    jacobian: object
 
 
 @dataclass(frozen=True)
@@ -157,7 +158,8 @@ def model_kernels(model) -> ModelKernels:
                 namespace[name] = _compiled_copy(func, namespace, f"{name}_{model.name}_{tag}")
     built = ModelKernels(state=namespace["advance"], tangent=namespace["tangent"],
                          orbit=OrbitFunctions(*(namespace[f"orbit_{kind}"]
-                                                for kind in ("step", "run", "switching", "rhs", "saltation", "memory"))),
+                                                for kind in ("step", "run", "switching", "rhs", "saltation", "memory",
+                                                             "jacobian"))),
                          newmark=namespace["advance_newmark"])
     _BUILT[id(model)] = built
     return built

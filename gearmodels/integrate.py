@@ -240,9 +240,7 @@ def tabulate(model, lanes: dict, nodes: np.ndarray) -> tuple[np.ndarray, np.ndar
     ``(M, L)`` of ``lanes`` on the step ``nodes`` ``(M + 1, L)`` (cycles)."""
     start, end = nodes[:-1], nodes[1:]
     dt = (end - start) * (2.0 * np.pi / lanes[model.frequency])
-    stages = np.stack([start, 0.5 * (start + end), end], axis=1)  # (M, 3, L)
-    return (model.kernel_constants(lanes), model.kernel_tables(lanes, stages, start, end),
-            np.ascontiguousarray(dt))
+    return model.kernel_constants(lanes), model.step_tables(lanes, start, end), np.ascontiguousarray(dt)
 
 
 def advance_lanes(prepared: PreparedLanes, y: np.ndarray, settings: RK4Settings, series_lanes=(),

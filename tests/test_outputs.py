@@ -177,7 +177,7 @@ def test_pipeline_stores_the_outputs_of_every_series_sample(tiny, monkeypatch):
 
     # a model without outputs gets no series_output
     bare = replace(SDOF, outputs=(), output_values=None)
-    monkeypatch.setattr(plan_module, "get_model", lambda name: bare)
+    monkeypatch.setattr(plan_module, "get_model", lambda name, module=None: bare)
     template = build_template(make_plan(tiny()))
     assert "series_output" not in template and "output" not in template.coords and "series" in template
 

@@ -84,8 +84,7 @@ class Flow:
         self.nodes = nodes[:, 0]
         start, end = nodes[:-1], nodes[1:]
         self.dt = np.ascontiguousarray((end - start)[:, 0] * self.period)
-        stages = np.stack([start, 0.5 * (start + end), end], axis=1)
-        self.tv = np.ascontiguousarray(model.kernel_tables(self.lanes, stages, start, end)[..., 0])
+        self.tv = np.ascontiguousarray(model.step_tables(self.lanes, start, end)[..., 0])
         self.P = np.ascontiguousarray(model.kernel_constants(self.lanes)[:, 0])
         self.n_state = len(model.states)
         self._fn = model.kernels.orbit
@@ -93,9 +92,7 @@ class Flow:
     # --- pieces evaluated away from the step grid -------------------------------------------
     def _stage_tables(self, s0: float, s1: float) -> np.ndarray:
         """The coefficients at the three RK4 stages of a step from phase ``s0`` to ``s1`` (cycles)."""
-        start, end = np.array([[s0]]), np.array([[s1]])
-        stages = np.stack([start, 0.5 * (start + end), end], axis=1)
-        return np.ascontiguousarray(self.model.kernel_tables(self.lanes, stages, start, end)[0, :, :, 0])
+        return np.ascontiguousarray(self.model.step_tables(self.lanes, np.array([[s0]]), np.array([[s1]]))[0, :, :, 0])
 
     def _partial_step(self, y, Phi, s0: float, sigma: float, sides):
         """RK4 step of length ``sigma`` (dimensionless time) from phase ``s0``, its stages read on

@@ -70,11 +70,9 @@ def reset_memory(ybuf, row, lane, yc, par, c, k, rising):
 
 
 @kernel_body(inline=True)
-def memory_step(ybuf, start_row, end_row, Pt, tvt, h, m, yc):
-    """Reset the memory states of the lanes where a switching function changed sign over step
-    ``m`` (from ``ybuf[start_row]`` to ``ybuf[end_row]``): a vectorised test, then a scalar pass
-    only when some lane crossed. Two surfaces crossed in one step reset in the order of the
-    surfaces (the step is then too long to order them)."""
+def crossings_in_step(ybuf, start_row, end_row, Pt, tvt, h, m):
+    """How many (lane, surface) pairs change sign over step ``m`` from ``ybuf[start_row]`` to
+    ``ybuf[end_row]``: a vectorised test, so that the scalar pass after it runs only when needed."""
     crossings = 0
     for lane in range(_TILE):
         par = _load_constants(Pt, lane)
@@ -82,7 +80,15 @@ def memory_step(ybuf, start_row, end_row, Pt, tvt, h, m, yc):
         after = switching(_load_state(ybuf, end_row, lane), par, _load_tables(tvt, m, 2, lane))
         for k in range(len(before)):
             crossings += (h[0, m, lane] > 0.0) & ((before[k] > 0.0) != (after[k] > 0.0))
-    if crossings == 0:
+    return crossings
+
+
+@kernel_body(inline=True)
+def memory_step(ybuf, start_row, end_row, Pt, tvt, h, m, yc):
+    """Reset the memory states of the lanes where a switching function changed sign over step
+    ``m`` (from ``ybuf[start_row]`` to ``ybuf[end_row]``). Two surfaces crossed in one step reset in
+    the order of the surfaces (the step is then too long to order them)."""
+    if crossings_in_step(ybuf, start_row, end_row, Pt, tvt, h, m) == 0:
         return
     for lane in range(_TILE):
         step = h[0, m, lane]

@@ -89,32 +89,19 @@ def orbit_run(y, Phi, P, tv, dt, m_start, sides, bound):
 
 @kernel_body(**_ORBIT)
 def orbit_switching(y, P, c):
-    g = switching(_orbit_state(y), _orbit_constants(P), _orbit_tables(c))
-    out = np.empty(len(g))
-    for k in range(len(g)):
-        out[k] = g[k]
-    return out
+    return np.array(switching(_orbit_state(y), _orbit_constants(P), _orbit_tables(c)))
 
 
 @kernel_body(**_ORBIT)
 def orbit_rhs(y, P, c):
-    f = rhs(_orbit_state(y), _orbit_constants(P), _orbit_tables(c))
-    out = np.empty(len(f))
-    for i in range(len(f)):
-        out[i] = f[i]
-    return out
+    return np.array(rhs(_orbit_state(y), _orbit_constants(P), _orbit_tables(c)))
 
 
 @kernel_body(**_ORBIT)
 def orbit_jacobian(y, P, c):
     """The model's Jacobian (hand-written, or the finite-difference one) at ``y``, ``(n, n)``."""
-    J = jacobian(_orbit_state(y), _orbit_constants(P), _orbit_tables(c))
     n = y.shape[0]
-    out = np.empty((n, n))
-    for i in range(n):
-        for j in range(n):
-            out[i, j] = J[i * n + j]
-    return out
+    return np.array(jacobian(_orbit_state(y), _orbit_constants(P), _orbit_tables(c))).reshape((n, n))
 
 
 @kernel_body(**_ORBIT)
@@ -128,8 +115,4 @@ def orbit_saltation(y, P, c, c_before, c_after, dtau, k, side):
 @kernel_body(**_ORBIT)
 def orbit_memory(y, P, c, k, rising):
     """The state after the memory reset of a crossing of surface ``k`` located at ``y``."""
-    new = memory(_orbit_state(y), _orbit_constants(P), _orbit_tables(c), k, rising)
-    out = np.empty(len(new))
-    for i in range(len(new)):
-        out[i] = new[i]
-    return out
+    return np.array(memory(_orbit_state(y), _orbit_constants(P), _orbit_tables(c), k, rising))

@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from gearmodels.kernels.body import kernel_body
-from gearmodels.kernels.crossing import locate_crossing, reset_memory
+from gearmodels.kernels.crossing import crossings_in_step, locate_crossing, reset_memory
 from gearmodels.kernels.rk4 import _load_tile
 from gearmodels.kernels.saltation import carried_saltation
 from gearmodels.kernels.slots import (_FIELD_JUMPS, _HAS_MEMORY, _N_CONSTANTS, _N_STATE, _N_TABLES, _TILE, _axpy, _axpy_tangent,
@@ -113,16 +113,8 @@ def _tangent_tile(t0, y, P, tv, dt, n_transient, n_averaging, every, bound, log_
 @kernel_body(inline=True)
 def _saltation_step(ybuf, wbuf, Pt, tvt, h, m, crossing):
     # lanes where a switching function changed sign over step m get their tangent vectors
-    # multiplied by the saltation matrix of that crossing, and their memory states reset: a
-    # vectorised test, then a scalar pass only when some lane crossed
-    crossings = 0
-    for lane in range(_TILE):
-        par = _load_constants(Pt, lane)
-        before = switching(_load_state(ybuf, 1, lane), par, _load_tables(tvt, m, 0, lane))
-        after = switching(_load_state(ybuf, 0, lane), par, _load_tables(tvt, m, 2, lane))
-        for k in range(len(before)):
-            crossings += (h[0, m, lane] > 0.0) & ((before[k] > 0.0) != (after[k] > 0.0))
-    if crossings == 0:
+    # multiplied by the saltation matrix of that crossing, and their memory states reset
+    if crossings_in_step(ybuf, 1, 0, Pt, tvt, h, m) == 0:
         return
     for lane in range(_TILE):
         step = h[0, m, lane]

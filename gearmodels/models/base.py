@@ -78,6 +78,12 @@ def rows(*names: str) -> tuple:
     return namedtuple("Rows", names)(*range(len(names)))
 
 
+def rk4_stages(start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """The phases of the three RK4 stages (start, midpoint, end) of the steps ``start`` -> ``end``
+    (cycles, ``(M, L)``), ``(M, 3, L)``: where every solver reads a model's tables."""
+    return np.stack([start, 0.5 * (start + end), end], axis=1)
+
+
 def coefficients_at(tables: Callable, lanes: dict, phase: np.ndarray) -> dict[str, np.ndarray]:
     """A model's time-varying table rows at ``phase`` (cycles, shape ``(..., L)``), each of ``phase.shape``.
 
@@ -86,8 +92,8 @@ def coefficients_at(tables: Callable, lanes: dict, phase: np.ndarray) -> dict[st
     """
     start = phase.reshape(-1, phase.shape[-1])
     end = start + _AFTER_SWITCH
-    stages = np.stack([start, 0.5 * (start + end), end], axis=1)
-    return {row: values[:, 0].reshape(phase.shape) for row, values in tables(lanes, stages, start, end).items()}
+    return {row: values[:, 0].reshape(phase.shape)
+            for row, values in tables(lanes, rk4_stages(start, end), start, end).items()}
 
 
 @dataclass(frozen=True)
@@ -305,6 +311,11 @@ class Model:
     def kernel_tables(self, lanes: dict, stages: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
         """The table rows as the kernels take them, ``(M, 3, n_tables, L)``."""
         return self._stacked("tables", self.table_rows, self.tables(lanes, stages, start, end), stages.shape, 2)
+
+    def step_tables(self, lanes: dict, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+        """The table rows at the RK4 stages of the steps ``start`` -> ``end`` (:func:`rk4_stages`),
+        ``(M, 3, n_tables, L)``."""
+        return self.kernel_tables(lanes, rk4_stages(start, end), start, end)
 
     def coefficients(self, lanes: dict, phase: np.ndarray) -> np.ndarray:
         """The table rows at ``phase`` (see :func:`coefficients_at`), ``(n_tables, *phase.shape)``."""

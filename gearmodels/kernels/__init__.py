@@ -146,7 +146,7 @@ def model_kernels(model) -> ModelKernels:
     source = (unrolled.state_helpers(sizes.states, sizes.constants, sizes.tables)
               + unrolled.tangent_helpers(sizes.states, sizes.tables)
               + unrolled.orbit_helpers(sizes.states, sizes.constants, sizes.tables)
-              + unrolled.record_subjects(sizes.states, sizes.quantities)
+              + unrolled.record_subjects(sizes.states, sizes.quantities, dict(zip(positions, velocities)))
               + unrolled.newmark_helpers(sizes.states))
     if model.jacobian is None:
         source += unrolled.finite_difference_jacobian(sizes.states)

@@ -141,22 +141,25 @@ def finite_difference_jacobian(n_state: int) -> str:
     return "\n" + "\n".join(lines) + "\n"
 
 
-def record_subjects(n_state: int, n_quantities: int) -> str:
+def record_subjects(n_state: int, n_quantities: int, velocity_of: dict[int, int]) -> str:
     """``_subject(y, p, start, mid, end, s, h, j)``: the value and rate of record subject ``j`` (the
     states, then the model's ``quantities``) at the start (``s = 0``) or end (``s = 1``) of a step of
     length ``h`` with the tables ``start, mid, end`` at its three stages.
 
-    A state's rate is its ``rhs`` component. A quantity's is a central difference along the flow,
+    A position's rate is its velocity state (``velocity_of``, from the model's checked
+    ``second_order`` pairs: no ``rhs`` evaluation, and the same bits), another state's its ``rhs``
+    component. A quantity's is a central difference along the flow,
     ``(q(y + dt f, c(tau + dt)) - q(y - dt f, c(tau - dt))) / (2 dt)`` with ``dt = _FD_STEP`` and the
     tables on the quadratic through their stage values (exact for piecewise-constant waves).
+    ``rhs`` is inlined once: its cost, in code size and compile time, grows with every call site.
     """
-    lines = ["@_inline", "def _subject(y, p, start, mid, end, s, h, j):",
-             "    c = start if s == 0.0 else end"]
-    for i in range(n_state):
-        lines.append(f"    if j == {i}:\n        return y[{i}], rhs(y, p, c)[{i}]")
+    lines = ["@_inline", "def _subject(y, p, start, mid, end, s, h, j):"]
+    for position, velocity in sorted(velocity_of.items()):
+        lines.append(f"    if j == {position}:\n        return y[{position}], y[{velocity}]")
+    lines += ["    c = start if s == 0.0 else end", "    f = rhs(y, p, c)",
+              f"    if j < {n_state}:\n        return y[j], f[j]"]
     if n_quantities:
-        lines += ["    f = rhs(y, p, c)",
-                  "    shift = _FD_STEP / h if h > 0.0 else 0.0",
+        lines += ["    shift = _FD_STEP / h if h > 0.0 else 0.0",
                   "    ahead = _lagrange_tables(start, mid, end, s + shift)",
                   "    behind = _lagrange_tables(start, mid, end, s - shift)",
                   "    value, up, down = quantities(y, p, c), quantities(_axpy(y, _FD_STEP, f), p, ahead), "

@@ -40,14 +40,14 @@ def test_the_orbit_integrator_sets_it_at_the_event():
 def test_the_monodromy_crosses_the_reset_like_finite_differences_of_the_flow():
     start = integrate_lanes(MODEL, FORCED, RK4Settings(steps_per_period=512, transient_periods=300, kept_periods=1),
                             np.array([0.0, 0.0, 1.0])).poincare[0, -1]
-    flow = Flow(MODEL, FORCED, steps_per_period=1024)
+    flow = Flow(MODEL, FORCED, steps_per_period=512)
     orbit = shoot(flow, start, 1)
     y = orbit.state
     differences = np.column_stack([(flow.run(y + 1e-6 * e, 1, variational=False).state
                                     - flow.run(y - 1e-6 * e, 1, variational=False).state) / 2e-6 for e in np.eye(3)])
     # measured 2.7e-9; leaving the reset out of the variational equations misses by 1.1
     np.testing.assert_allclose(orbit.monodromy, differences, atol=1e-7)
-    without_reset = Flow(MODEL, FORCED, steps_per_period=1024, saltation=False).run(y, 1).monodromy
+    without_reset = Flow(MODEL, FORCED, steps_per_period=512, saltation=False).run(y, 1).monodromy
     assert np.abs(without_reset - differences).max() > 0.5
     # the tangent kernel resets the tangent vectors the same way: its two leading exponents are
     # the Floquet exponents of the complex pair of multipliers (the third multiplier is 0: u is

@@ -36,6 +36,10 @@ _BODIES = (rk4, crossing, newmark, saltation, tangent, orbit)
 FD_STEP = float(np.finfo(float).eps ** (1.0 / 3.0))
 
 _inline = numba.njit(nogil=True, inline="always")
+#: the finite-difference Jacobian is called, not inlined: 2 n_state + 1 right-hand sides at each of
+#: the tangent kernel's four stages would make the kernel's code, and its compile time, grow as n^2
+#: (189 s for multi_clearance's 6 states inlined)
+_called = numba.njit(nogil=True, error_model="numpy")
 
 
 @_inline
@@ -140,7 +144,8 @@ def model_kernels(model) -> ModelKernels:
     functions = {slot: function for slot, function in
                  (("rhs", model.rhs), ("jacobian", model.jacobian), ("switching", model.switching),
                   ("quantities", model.quantities), ("memory", model.memory)) if function}
-    namespace.update(bound, switching=no_switching, memory=no_memory, _inline=_inline, _same_sides=_same_sides,
+    namespace.update(bound, switching=no_switching, memory=no_memory, _inline=_inline, _called=_called,
+                     _same_sides=_same_sides,
                      _difference_weights=_difference_weights)
     namespace.update(functions)
     source = (unrolled.state_helpers(sizes.states, sizes.constants, sizes.tables)

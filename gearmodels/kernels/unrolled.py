@@ -125,7 +125,7 @@ def finite_difference_jacobian(n_state: int) -> str:
     side the state is on). See docs/models.md, "Finite-difference Jacobian", for the accuracy.
     """
     n = n_state
-    lines = ["@_inline", "def jacobian(y, p, c):", "    f0 = rhs(y, p, c)", "    g0 = switching(y, p, c)"]
+    lines = ["@_called", "def jacobian(y, p, c):", "    f0 = rhs(y, p, c)", "    g0 = switching(y, p, c)"]
     for j in range(n):
         lines += [f"    d{j} = _FD_STEP * (1.0 + abs(y[{j}]))",
                   f"    up{j} = _nudged(y, {j}, d{j})",

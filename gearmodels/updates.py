@@ -130,22 +130,22 @@ class _Lanes:
             before = {k: v[..., pick] for k, v in self.prepared.lanes.items()}
             after = {k: v[..., pick] for k, v in lanes.items()}
             if not _same_phases(model, before, after):
-                raise ParameterError(self._moving({**self.given, **self.values}, new, pick, period))
+                self._refuse_moving({**self.given, **self.values}, new, pick, period)
             check_step_size(model, after, self.prepared.steps_per_period)
             constants, tables, dt = tabulate(model, after, c.nodes[:, local])
             c.constants[:, local], c.tables[..., local], c.dt[:, local] = constants, tables, dt
         self.prepared.lanes = lanes
 
-    def _moving(self, old: dict, new: dict, pick: np.ndarray, period: int) -> str:
-        """The refusal naming the first of the ``new`` values that moves the switching phases."""
+    def _refuse_moving(self, old: dict, new: dict, pick: np.ndarray, period: int) -> None:
+        """Refuse the first of the ``new`` values that moves the switching phases, naming it."""
         model = self.prepared.model
         before = {k: v[..., pick] for k, v in self.prepared.lanes.items()}
         name = next((name for name, v in new.items()
                      if not _same_phases(model, before, {k: a[..., pick] for k, a in
                                                          model.lane_arrays({**old, name: v}).items()})),
                     " and ".join(new))
-        return (f"{name} cannot change between periods (at period {period}): it moves the switching phases "
-                f"of model {model.name!r}, on which the step nodes of a call are fixed")
+        raise ParameterError(f"{name} cannot change between periods (at period {period}): it moves the switching "
+                             f"phases of model {model.name!r}, on which the step nodes of a call are fixed", name)
 
 
 def _same_phases(model, before: dict, after: dict) -> bool:

@@ -201,6 +201,11 @@ def _period_records(ybuf, tvt, Pt, dt, active, t0, kept, groups, records, peaks,
     over a step runs only when some lane's subject or rate changes sign on it.
     """
     n_peaks = peaks.shape[3]
+    # the period's length in tau, for the fractions (the same for every subject)
+    period = np.zeros(_TILE)
+    for m in range(dt.shape[0]):
+        for lane in range(_TILE):
+            period[lane] += dt[m, lane]
     for g in range(groups.shape[0]):
         subject = groups[g, SUBJECT]
         extremes = groups[g, MAX] >= 0 or groups[g, MIN] >= 0 or groups[g, PEAKS] >= 0
@@ -255,10 +260,6 @@ def _period_records(ybuf, tvt, Pt, dt, active, t0, kept, groups, records, peaks,
                     positive[lane] += step * (s if q0 > 0.0 else 1.0 - s)
                     changes[lane] += 1.0
                     onsets[lane] += 0.0 if q0 > 0.0 else 1.0
-        period = np.zeros(_TILE)
-        for m in range(dt.shape[0]):
-            for lane in range(_TILE):
-                period[lane] += dt[m, lane]
         for lane in range(_TILE):
             if not active[lane]:
                 continue

@@ -76,6 +76,8 @@ class RK4Settings:
     kept_periods: int = KEPT_PERIODS.default
     divergence_bound: float = DIVERGENCE_BOUND.default
     max_local_maxima: int = MAX_LOCAL_MAXIMA.default
+    #: also record the model's contact metrics (Model.contacts, gearmodels.analysis.metrics)
+    metrics: bool = False
 
     def __post_init__(self):
         _checked(self)

@@ -67,6 +67,12 @@ def no_switching(y, p, c):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def no_quantities(y, p, c):
+    """The quantities of a model that declares none: one placeholder no record can name."""
+    return (0.0,)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def no_memory(y, p, c, k, rising):
     """The memory reset of a model without memory states: none."""
     return y
@@ -106,16 +112,18 @@ def _package_digest() -> bytes:
     return digest.digest()
 
 
-def source_tag(functions: dict, bound: dict) -> str:
+def source_tag(functions: dict, bound: dict, generated: str) -> str:
     """The hash in the names of a model's compiled kernels: the sources of ``gearmodels`` and of the
     modules defining the model's ``functions`` (the cache-invalidation rule), which functions they
-    are, and the sizes and flags the builder binds (``bound``)."""
+    are, the sizes and flags the builder binds (``bound``) and the helpers it generated for them
+    (which also carry declarations such as the contacts' gaps)."""
     digest = hashlib.sha256(_package_digest())
     for slot, function in sorted(functions.items()):
         py_func = function.py_func
         digest.update(f"{slot}={py_func.__module__}.{py_func.__qualname__}".encode())
         digest.update(Path(sys.modules[py_func.__module__].__file__).read_bytes())
     digest.update(repr(sorted(bound.items())).encode())
+    digest.update(generated.encode())
     return digest.hexdigest()[:16]
 
 
@@ -144,19 +152,19 @@ def model_kernels(model) -> ModelKernels:
     functions = {slot: function for slot, function in
                  (("rhs", model.rhs), ("jacobian", model.jacobian), ("switching", model.switching),
                   ("quantities", model.quantities), ("memory", model.memory)) if function}
-    namespace.update(bound, switching=no_switching, memory=no_memory, _inline=_inline, _called=_called,
+    namespace.update(bound, switching=no_switching, memory=no_memory, quantities=no_quantities, _inline=_inline, _called=_called,
                      _same_sides=_same_sides,
                      _difference_weights=_difference_weights)
     namespace.update(functions)
     source = (unrolled.state_helpers(sizes.states, sizes.constants, sizes.tables)
               + unrolled.tangent_helpers(sizes.states, sizes.tables)
               + unrolled.orbit_helpers(sizes.states, sizes.constants, sizes.tables)
-              + unrolled.record_subjects(sizes.states, sizes.quantities, dict(zip(positions, velocities)))
+              + unrolled.record_subjects(sizes.states, sizes.quantities)
               + unrolled.newmark_helpers(sizes.states))
     if model.jacobian is None:
         source += unrolled.finite_difference_jacobian(sizes.states)
     exec(compile(source, f"<kernel helpers of model {model.name}>", "exec"), namespace)
-    tag = source_tag(functions, bound)
+    tag = source_tag(functions, bound, source)
     for body in _BODIES:
         for name, func in vars(body).items():
             if hasattr(func, "kernel_options") and func.__module__ == body.__name__:
@@ -170,4 +178,5 @@ def model_kernels(model) -> ModelKernels:
     return built
 
 
-__all__ = ["FD_STEP", "ModelKernels", "OrbitFunctions", "model_kernels", "no_memory", "no_switching", "source_tag"]
+__all__ = ["FD_STEP", "ModelKernels", "OrbitFunctions", "model_kernels", "no_memory", "no_quantities", "no_switching",
+           "source_tag"]

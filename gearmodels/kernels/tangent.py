@@ -36,7 +36,7 @@ def tangent(y, P, tv, dt, n_transient, n_averaging, every, bound, log_growth, st
     scratch = np.empty(_TILE)
     Pt = np.empty((_N_CONSTANTS, _TILE))
     tvt = np.empty((M, 3, _N_TABLES, _TILE))
-    h = np.empty((2, M, _TILE))
+    h = np.empty((3, M, _TILE))
     active = np.zeros(_TILE, dtype=np.bool_)
     crossing = np.empty(_N_STATE)
     for t0 in range(0, y.shape[1], _TILE):

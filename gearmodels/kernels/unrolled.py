@@ -141,30 +141,34 @@ def finite_difference_jacobian(n_state: int) -> str:
     return "\n" + "\n".join(lines) + "\n"
 
 
-def record_subjects(n_state: int, n_quantities: int, velocity_of: dict[int, int]) -> str:
-    """``_subject(y, p, start, mid, end, s, h, j)``: the value and rate of record subject ``j`` (the
-    states, then the model's ``quantities``) at the start (``s = 0``) or end (``s = 1``) of a step of
-    length ``h`` with the tables ``start, mid, end`` at its three stages.
+def record_subjects(n_state: int, n_quantities: int) -> str:
+    """``_subject(y, p, start, mid, end, s, h, j, rated)``: the value and rate of an evaluated record
+    subject ``j`` (a state, then the model's ``quantities``) at the start (``s = 0``) or end
+    (``s = 1``) of a step of length ``h`` with the tables ``start, mid, end`` at its three stages.
+    (Positions and clearance gaps the kernel reads from its step buffer instead.)
 
-    A position's rate is its velocity state (``velocity_of``, from the model's checked
-    ``second_order`` pairs: no ``rhs`` evaluation, and the same bits), another state's its ``rhs``
-    component. A quantity's is a central difference along the flow,
-    ``(q(y + dt f, c(tau + dt)) - q(y - dt f, c(tau - dt))) / (2 dt)`` with ``dt = _FD_STEP`` and the
-    tables on the quadratic through their stage values (exact for piecewise-constant waves).
-    ``rhs`` is inlined once: its cost, in code size and compile time, grows with every call site.
+    A state's rate is its ``rhs`` component. A quantity's rate (only when ``rated``; 0 otherwise) is
+    a central difference along the flow, ``(q(y + dt f, c(tau + dt)) - q(y - dt f, c(tau - dt))) /
+    (2 dt)`` with ``dt = _FD_STEP`` and the tables on the quadratic through their stage values (exact
+    for piecewise-constant waves). ``rhs`` is inlined once: its cost, in code size and compile time,
+    grows with every call site.
     """
-    lines = ["@_inline", "def _subject(y, p, start, mid, end, s, h, j):"]
-    for position, velocity in sorted(velocity_of.items()):
-        lines.append(f"    if j == {position}:\n        return y[{position}], y[{velocity}]")
-    lines += ["    c = start if s == 0.0 else end", "    f = rhs(y, p, c)",
-              f"    if j < {n_state}:\n        return y[j], f[j]"]
+    # _quantity(y, p, c, k): quantity row k as selects (an index into the tuple would go through memory)
+    picks = "".join(f"\n    value = q[{k}] if k == {k} else value" for k in range(1, n_quantities))
+    lines = ["@_inline", "def _quantity(y, p, c, k):", "    q = quantities(y, p, c)", f"    value = q[0]{picks}",
+             "    return value", "", "", "@_inline", "def _subject(y, p, start, mid, end, s, h, j, rated):",
+             "    c = start if s == 0.0 else end"]
+    if n_quantities:
+        lines.append(f"    if j >= {n_state} and not rated:\n        return quantities(y, p, c)[j - {n_state}], 0.0")
+    lines += ["    f = rhs(y, p, c)", f"    if j < {n_state}:\n        return y[j], f[j]"]
     if n_quantities:
         lines += ["    shift = _FD_STEP / h if h > 0.0 else 0.0",
                   "    ahead = _lagrange_tables(start, mid, end, s + shift)",
                   "    behind = _lagrange_tables(start, mid, end, s - shift)",
                   "    value, up, down = quantities(y, p, c), quantities(_axpy(y, _FD_STEP, f), p, ahead), "
-                  "quantities(_axpy(y, -_FD_STEP, f), p, behind)"]
-    for k in range(n_quantities):
-        lines.append(f"    if j == {n_state + k}:\n        return value[{k}], (up[{k}] - down[{k}]) / (2.0 * _FD_STEP)")
-    lines.append("    return 0.0, 0.0")
+                  "quantities(_axpy(y, -_FD_STEP, f), p, behind)",
+                  f"    k = j - {n_state}",
+                  "    return value[k], (up[k] - down[k]) / (2.0 * _FD_STEP)"]
+    else:
+        lines.append("    return 0.0, 0.0")
     return "\n" + "\n".join(lines) + "\n"

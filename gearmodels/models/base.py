@@ -15,7 +15,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from gearmodels.kernels.rk4 import GROUP_COLUMNS, REDUCTION_COLUMNS, SUBJECT
+from gearmodels.kernels.rk4 import (CONSTANT_GAP, EVALUATED, GROUP_COLUMNS, KIND, POSITION, QUANTITY, RATE, REDUCTION_COLUMNS,
+                                   ROW, SIGN, STATE, SUBJECT, TABLE_GAP)
 from gearmodels.params import Choice, Harmonics, Param, ParameterError, ParamSet, State
 
 
@@ -46,8 +47,9 @@ class Record:
     rate changes sign; ``local_maxima``: those refined maxima in order (as many as the solver's
     ``max_local_maxima``); ``fraction``: the fraction of the period with the subject positive, its
     crossing times refined by the Hermite root; ``onsets``: its upward zero crossings;
-    ``sign_changes``: all its zero crossings; ``integral``: its integral over the period (tau),
-    Hermite quadrature. Crossings are counted once per step (two inside one step count as none).
+    ``sign_changes``: all its zero crossings; ``onset_rate``: its largest rate at an upward zero
+    crossing (0 without one); ``integral``: its integral over the period (tau), Hermite quadrature.
+    Crossings are counted once per step (two inside one step count as none).
     """
 
     name: str
@@ -55,6 +57,51 @@ class Record:
     of: str
     long_name: str
     units: str = "1"
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A clearance of the model whose two flanks the contact metrics watch (the gear mesh, a
+    bearing): drive-side contact where ``displacement > clearance``, back-side contact where
+    ``displacement < -clearance``, apart in between.
+
+    ``displacement`` is a position of the model's ``second_order`` pairs, ``clearance`` the half clearance,
+    a row of ``table_rows`` (time-varying) or of ``constant_rows``, ``force`` the row of
+    ``quantity_rows`` that is the contact's dynamic force, and ``static_force(lanes) -> (L,)`` the
+    mean static force the dynamic load coefficient divides by (the mean of ``force`` over a
+    periodic steady state).
+    """
+
+    name: str
+    long_name: str
+    displacement: str
+    clearance: str
+    force: str
+    static_force: Callable
+
+    @property
+    def drive_gap(self) -> str:
+        """The record subject ``displacement - clearance``: positive in drive-side contact."""
+        return f"{self.name}_drive_gap"
+
+    @property
+    def back_gap(self) -> str:
+        """The record subject ``-displacement - clearance``: positive in back-side contact."""
+        return f"{self.name}_back_gap"
+
+    def records(self) -> tuple[Record, ...]:
+        """The per-period records the contact metrics derive from (:mod:`gearmodels.analysis.metrics`)."""
+        force = (Record(f"{self.name}_force_max", "max", self.force, f"per-period maximum of the {self.long_name} force"),
+                 Record(f"{self.name}_force_min", "min", self.force, f"per-period minimum of the {self.long_name} force"))
+        flanks = tuple(
+            record for flank, gap in (("drive", self.drive_gap), ("back", self.back_gap)) for record in (
+                Record(f"{self.name}_{flank}_fraction", "fraction", gap,
+                       f"fraction of the period in {flank}-side contact ({self.long_name})"),
+                Record(f"{self.name}_{flank}_onsets", "onsets", gap,
+                       f"{flank}-side contact onsets in the period ({self.long_name})"),
+                Record(f"{self.name}_{flank}_impact_velocity", "onset_rate", gap,
+                       f"largest {flank}-side impact velocity in the period ({self.long_name}), 0 without impact")))
+        return force + flanks
 
 
 @dataclass(frozen=True)
@@ -154,6 +201,9 @@ class Model:
     * ``quantity_rows``, ``quantities(y, p, c)``: optional, named quantities of one lane (numba, like
       ``rhs``) that ``records`` may reduce besides the states.
     * ``records``: the model's own per-period :class:`Record` s, besides the observable's.
+    * ``contacts``: the model's clearances (:class:`Contact`: the gear mesh first) whose contact
+      metrics (dynamic load, disengagement, impacts: :mod:`gearmodels.analysis.metrics`) a study
+      can ask for; each adds two record subjects, its drive-side and back-side gaps.
     * ``memory(y, p, c, k, rising) -> y``: required with memory states (``State(memory=True)``, whose
       ``rhs`` component is 0), numba like ``rhs``: the state after a crossing of switching surface
       ``k`` at ``y`` (``rising``: ``g_k`` goes from <= 0 to > 0); only the memory states of the result
@@ -192,6 +242,7 @@ class Model:
     quantity_rows: tuple = ()
     quantities: Callable | None = None
     records: tuple[Record, ...] = ()
+    contacts: tuple[Contact, ...] = ()
     memory: Callable | None = None
     second_order: tuple[tuple[int, int], ...] = ()
 
@@ -205,21 +256,24 @@ class Model:
         if self.has_memory != (self.memory is not None) or (self.has_memory and self.switching is None):
             raise ModelError(f"model {self.name!r}: memory states (State(memory=True)) need a memory function and "
                              "switching functions, and a memory function needs memory states")
+        self._check_contacts()
 
     @property
     def has_memory(self) -> bool:
         return any(state.memory for state in self.states)
 
-    def record_plan(self, max_local_maxima: int = 0) -> RecordPlan:
+    def record_plan(self, max_local_maxima: int = 0, metrics: bool = False) -> RecordPlan:
         """The records of a kernel call: the observable's maximum and minimum (``x_max``, ``x_min``),
-        its local maxima when ``max_local_maxima > 0``, and the model's own ``records``."""
+        its local maxima when ``max_local_maxima > 0``, the model's own ``records`` and, with
+        ``metrics``, every contact's (:meth:`Contact.records`)."""
         observable = self.states[self.observable].name
         records = (Record("x_max", "max", observable, "per-period maximum of the observable"),
                    Record("x_min", "min", observable, "per-period minimum of the observable"),
                    *((Record("local_maxima", "local_maxima", observable, "local maxima of the observable"),)
                      if max_local_maxima else ()),
-                   *self.records)
-        subjects = self.state_names + tuple(self.quantity_rows._fields if self.quantity_rows else ())
+                   *self.records,
+                   *(record for contact in (self.contacts if metrics else ()) for record in contact.records()))
+        subjects = self.record_subjects
         groups: dict[str, np.ndarray] = {}
         scalar, peaks = [], []
         for record in records:
@@ -228,6 +282,7 @@ class Model:
                                  f"allowed a reduction in {', '.join(REDUCTIONS)} of one of {', '.join(subjects)}")
             row = groups.setdefault(record.of, np.full(GROUP_COLUMNS, -1, dtype=np.int64))
             row[SUBJECT] = subjects.index(record.of)
+            row[[KIND, STATE, RATE, SIGN, ROW]] = self._subject_reading(record.of)
             column = REDUCTION_COLUMNS[record.reduction]
             if row[column] >= 0:
                 raise ModelError(f"model {self.name!r}: record {record.name!r} repeats the {record.reduction} "
@@ -240,6 +295,51 @@ class Model:
             raise ModelError(f"model {self.name!r}: record names repeat: {', '.join(names)}")
         table = np.array(list(groups.values()), dtype=np.int64).reshape(-1, GROUP_COLUMNS)
         return RecordPlan(table, tuple(scalar), tuple(peaks))
+
+    @property
+    def record_subjects(self) -> tuple[str, ...]:
+        """What records may reduce, in the kernels' order: the states, the quantity rows, then each
+        contact's drive-side and back-side gaps."""
+        return (self.state_names + tuple(self.quantity_rows._fields if self.quantity_rows else ())
+                + tuple(gap for contact in self.contacts for gap in (contact.drive_gap, contact.back_gap)))
+
+    def _subject_reading(self, subject: str) -> tuple[int, int, int, int, int]:
+        """How the kernels read a record subject: ``(kind, state, rate state, sign, clearance row)``
+        (:mod:`gearmodels.kernels.rk4`): a position and a contact's gaps from the step buffer, with
+        their rates, anything else through the model's functions."""
+        velocity_of = dict(self.second_order)
+        if subject in self.state_names and self.state_names.index(subject) in velocity_of:
+            state = self.state_names.index(subject)
+            return POSITION, state, velocity_of[state], 1, 0
+        for contact in self.contacts:
+            if subject in (contact.drive_gap, contact.back_gap):
+                state = self.state_names.index(contact.displacement)
+                sign = 1 if subject == contact.drive_gap else -1
+                if contact.clearance in self.table_rows._fields:
+                    return TABLE_GAP, state, velocity_of[state], sign, self.table_rows._fields.index(contact.clearance)
+                return CONSTANT_GAP, state, velocity_of[state], sign, self.constant_rows._fields.index(contact.clearance)
+        if subject not in self.state_names:
+            return QUANTITY, 0, 0, 1, self.quantity_rows._fields.index(subject)
+        return EVALUATED, 0, 0, 1, 0
+
+    def _check_contacts(self) -> None:
+        quantities = self.quantity_rows._fields if self.quantity_rows else ()
+        positions = {self.states[x].name for x, _ in self.second_order}
+        for contact in self.contacts:
+            problems = []
+            if contact.displacement not in positions:
+                problems.append(f"displacement {contact.displacement!r} is not a position of second_order")
+            if contact.clearance not in self.table_rows._fields + self.constant_rows._fields:
+                problems.append(f"clearance {contact.clearance!r} is not a table or constant row")
+            if contact.force not in quantities:
+                problems.append(f"force {contact.force!r} is not a quantity row")
+            if not callable(contact.static_force):
+                problems.append("static_force is not callable")
+            if problems:
+                raise ModelError(f"model {self.name!r}: contact {contact.name!r}: {'; '.join(problems)}")
+        names = [c.name for c in self.contacts]
+        if len(set(names)) < len(names):
+            raise ModelError(f"model {self.name!r}: contact names repeat: {', '.join(names)}")
 
     def second_order_pairs(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
         """The position and the velocity states of ``second_order``, once checked: every state in
@@ -405,5 +505,5 @@ def scalar(name, default, long_name, units="1", **bounds) -> Param:
     return Param(name=name, default=default, long_name=long_name, units=units, **bounds)
 
 
-__all__ = ["Model", "ModelError", "Output", "Record", "RecordPlan", "REDUCTIONS", "Sizes", "coefficients_at", "rows", "distinct_lanes", "oscillator_rate", "scalar", "Param", "Choice",
+__all__ = ["Contact", "Model", "ModelError", "Output", "Record", "RecordPlan", "REDUCTIONS", "Sizes", "coefficients_at", "rows", "distinct_lanes", "oscillator_rate", "scalar", "Param", "Choice",
            "Harmonics", "State", "ParamSet", "ParameterError"]

@@ -25,24 +25,30 @@ import numba
 import numpy as np
 
 from gearmodels.physics.backlash import (BACKLASH_ALPHA, backlash_function, clearance_surfaces, contact_state,
-                                time_varying_backlash)
+                                         deflection, time_varying_backlash)
 from gearmodels.physics.friction import buckingham_mu, friction_arm
 from gearmodels.physics.geometry import SpurGear, SpurPair, equivalent_mass
 from gearmodels.physics.mesh_stiffness import mesh_stiffness, mesh_stiffness_wave
-from gearmodels.models.base import (Choice, Model, Output, ParameterError, ParamSet, State, coefficients_at,
+from gearmodels.models.base import (Choice, Contact, Model, Output, ParameterError, ParamSet, State, coefficients_at,
                                     oscillator_rate, rows, scalar)
 
 P = rows("xi")
 # the time-varying rows: mesh stiffness, friction term h, excitation force, half backlash
 C = rows("stiffness", "friction", "force", "backlash")
+Q = rows("mesh_force")
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def rhs(y, p, c):
     x, v = y
-    b = c[C.backlash]
-    elastic = x - max(-b, min(x, b))
-    return v, c[C.force] - (1.0 + c[C.friction]) * (2.0 * p[P.xi] * v + c[C.stiffness] * elastic)
+    return v, c[C.force] - (1.0 + c[C.friction]) * (2.0 * p[P.xi] * v + c[C.stiffness] * deflection(x, c[C.backlash]))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def quantities(y, p, c):
+    # the normal mesh force; friction adds h times it to the restoring force
+    x, v = y
+    return (c[C.stiffness] * deflection(x, c[C.backlash]) + 2.0 * p[P.xi] * v,)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -211,6 +217,12 @@ def output_values(lanes, y, phase):
             "mesh_contact": contact_state(x, c["backlash"])}
 
 
+#: the gear mesh; the DLC divides by the nominal mean load F_av (with friction it is the restoring
+#: force (1 + h) x mesh force that averages to F_av over a periodic steady state, not the mesh force)
+MESH = Contact("mesh", "gear mesh", displacement="x", clearance="backlash", force="mesh_force",
+               static_force=lambda lanes: lanes["f_m"])
+
+
 def cycle_curves(lanes, phase):
     """Friction coefficient of each tooth pair, h(tau) and k(tau) over one mesh cycle."""
     n_lanes = lanes["Omega"].size
@@ -254,4 +266,7 @@ MODEL = Model(
     jacobian=jacobian,
     switching=switching,
     second_order=((0, 1),),
+    quantity_rows=Q,
+    quantities=quantities,
+    contacts=(MESH,),
 )

@@ -22,10 +22,11 @@ import numba
 import numpy as np
 
 from gearmodels.physics.backlash import (BACKLASH_ALPHA, backlash_function, clearance_surfaces, contact_state,
-                                time_varying_backlash)
+                                         deflection, time_varying_backlash)
 from gearmodels.physics.excitation import LOAD_PARAMS, apply_force_ratio, transmission_error_force
 from gearmodels.physics.geometry import equivalent_mass
-from gearmodels.models.base import Model, Output, ParamSet, State, coefficients_at, distinct_lanes, rows, scalar
+from gearmodels.models.base import (Contact, Model, Output, ParamSet, State, coefficients_at, distinct_lanes, rows,
+                                    scalar)
 from gearmodels.physics.stiffness import FOURIER_HARMONICS, check_fourier_harmonics, lanes_fourier_stiffness
 
 # Table 1 of seed 003 (module and masses are lost in print): base radius 40 mm, pressure angle
@@ -38,16 +39,22 @@ P = rows("mass_ratio_1", "mass_ratio_2", "xi_mesh", "support_w1_sq", "support_w2
          "b1", "b2", "f1", "f2")
 # the time-varying rows: stiffness k(tau), torsional excitation, half backlash b(tau)
 C = rows("stiffness", "force", "backlash")
+# the contact forces: mesh and the two supports
+Q = rows("mesh_force", "bearing_force_1", "bearing_force_2")
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def quantities(y, p, c):
+    x, v, x1, v1, x2, v2 = y
+    return (c[C.stiffness] * deflection(x, c[C.backlash]) + 2.0 * p[P.xi_mesh] * v,
+            p[P.support_w1_sq] * deflection(x1, p[P.b1]) + p[P.support_c1] * v1,
+            p[P.support_w2_sq] * deflection(x2, p[P.b2]) + p[P.support_c2] * v2)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def rhs(y, p, c):
-    x, v, x1, v1, x2, v2 = y
-    b, b1, b2 = c[C.backlash], p[P.b1], p[P.b2]
-    # backlash functions for clearances >= 0 as selects, exact
-    mesh = c[C.stiffness] * (x - max(-b, min(x, b))) + 2.0 * p[P.xi_mesh] * v
-    support1 = p[P.support_w1_sq] * (x1 - max(-b1, min(x1, b1))) + p[P.support_c1] * v1
-    support2 = p[P.support_w2_sq] * (x2 - max(-b2, min(x2, b2))) + p[P.support_c2] * v2
+    v, v1, v2 = y[1], y[3], y[5]
+    mesh, support1, support2 = quantities(y, p, c)
     a1 = p[P.f1] - p[P.mass_ratio_1] * mesh - support1
     a2 = p[P.f2] + p[P.mass_ratio_2] * mesh - support2
     return v, c[C.force] - mesh + a1 - a2, v1, a1, v2, a2
@@ -197,6 +204,18 @@ OUTPUTS = (
 )
 
 
+#: the gear mesh and the two bearings; their static forces are the means of the forces over a
+#: periodic steady state, where every acceleration averages to zero: f_m, f_1 - mu_1 f_m, f_2 + mu_2 f_m
+CONTACTS = (
+    Contact("mesh", "gear mesh", displacement="Y", clearance="backlash", force="mesh_force",
+            static_force=lambda lanes: lanes["f_m"]),
+    Contact("bearing_1", "bearing of the driving gear", displacement="Y1", clearance="b1", force="bearing_force_1",
+            static_force=lambda lanes: lanes["f1"] - lanes["mass_ratio_1"] * lanes["f_m"]),
+    Contact("bearing_2", "bearing of the driven gear", displacement="Y2", clearance="b2", force="bearing_force_2",
+            static_force=lambda lanes: lanes["f2"] + lanes["mass_ratio_2"] * lanes["f_m"]),
+)
+
+
 def output_values(lanes, y, phase):
     x, v, x1, v1, x2, v2 = y
     c = coefficients_at(tables, lanes, phase)
@@ -235,4 +254,7 @@ MODEL = Model(
     jacobian=jacobian,
     switching=switching,
     second_order=((0, 1), (2, 3), (4, 5)),
+    quantity_rows=Q,
+    quantities=quantities,
+    contacts=CONTACTS,
 )

@@ -16,24 +16,29 @@ import numba
 import numpy as np
 
 from gearmodels.physics.backlash import (BACKLASH_ALPHA, backlash_function, clearance_surfaces, contact_state,
-                                time_varying_backlash)
+                                         deflection, time_varying_backlash)
 from gearmodels.physics.excitation import LOAD_PARAMS, apply_force_ratio, transmission_error_force
-from gearmodels.models.base import (Choice, Model, Output, ParamSet, State, coefficients_at, oscillator_rate, rows,
-                                    scalar)
+from gearmodels.models.base import (Choice, Contact, Model, Output, ParamSet, State, coefficients_at, oscillator_rate,
+                                    rows, scalar)
 from gearmodels.physics.stiffness import (FOURIER_HARMONICS, check_fourier_harmonics, lanes_fourier_stiffness,
                                   rectangular_levels, rectangular_stiffness, rectangular_switch_phase)
 
 P = rows("xi")
 # the time-varying rows: mesh stiffness, total excitation force, half backlash
 C = rows("stiffness", "force", "backlash")
+Q = rows("mesh_force")
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def rhs(y, p, c):
     x, v = y
-    b = c[C.backlash]
-    elastic = x - max(-b, min(x, b))  # backlash function for b >= 0 as a select, exact
-    return v, c[C.force] - 2.0 * p[P.xi] * v - c[C.stiffness] * elastic
+    return v, c[C.force] - 2.0 * p[P.xi] * v - c[C.stiffness] * deflection(x, c[C.backlash])
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def quantities(y, p, c):
+    x, v = y
+    return (c[C.stiffness] * deflection(x, c[C.backlash]) + 2.0 * p[P.xi] * v,)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -123,6 +128,12 @@ OUTPUTS = (
 )
 
 
+#: the gear mesh: its static force is the mean load (the mean of the mesh force over a periodic
+#: steady state, where x'' and x' average to zero)
+MESH = Contact("mesh", "gear mesh", displacement="x", clearance="backlash", force="mesh_force",
+               static_force=lambda lanes: lanes["f_m"])
+
+
 def output_values(lanes, y, phase):
     x, v = y
     c = coefficients_at(tables, lanes, phase)
@@ -153,4 +164,7 @@ MODEL = Model(
     jacobian=jacobian,
     switching=switching,
     second_order=((0, 1),),
+    quantity_rows=Q,
+    quantities=quantities,
+    contacts=(MESH,),
 )

@@ -17,20 +17,27 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from gearmodels.physics.backlash import backlash_function, clearance_surfaces, contact_state
+from gearmodels.physics.backlash import backlash_function, clearance_surfaces, contact_state, deflection
 from gearmodels.models import sdof
 from gearmodels.models.base import Model, Output, coefficients_at
 
-P, C = sdof.P, sdof.C
+P, C, Q = sdof.P, sdof.C, sdof.Q
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def rhs(y, p, c):
     x, v = y
     b = c[C.backlash]
-    elastic = x - max(-b, min(x, b))
     touching = 1.0 if abs(x) > b else 0.0
-    return v, c[C.force] - touching * 2.0 * p[P.xi] * v - c[C.stiffness] * elastic
+    return v, c[C.force] - touching * 2.0 * p[P.xi] * v - c[C.stiffness] * deflection(x, b)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def quantities(y, p, c):
+    x, v = y
+    b = c[C.backlash]
+    touching = 1.0 if abs(x) > b else 0.0
+    return (c[C.stiffness] * deflection(x, b) + touching * 2.0 * p[P.xi] * v,)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -87,4 +94,7 @@ MODEL = Model(
     switching=switching,
     second_order=((0, 1),),
     field_jumps=True,
+    quantity_rows=Q,
+    quantities=quantities,
+    contacts=sdof.MODEL.contacts,
 )

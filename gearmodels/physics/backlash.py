@@ -38,6 +38,12 @@ def contact_state(x: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def deflection(x, b):
+    """The backlash function ``f(x, b)`` of one lane as a select (exact, branch-free), for b >= 0."""
+    return x - max(-b, min(x, b))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def clearance_surfaces(x, b):
     """The two switching functions of a clearance, ``x - b`` and ``x + b``: the backlash function
     has its kinks (and contact-only damping its jumps) where they vanish."""

@@ -250,8 +250,9 @@ def advance_lanes(prepared: PreparedLanes, y: np.ndarray, settings: RK4Settings,
 
     ``status`` (``(L,)`` int8, updated in place) carries divergence over successive calls: a lane
     that diverged before stays frozen. ``settings.steps_per_period`` must be the prepared one.
-    ``kernel`` steps the lanes, with the arguments of :func:`gearmodels.kernels.rk4.advance`
-    (default: the model's RK4 kernel; ``gearmodels.solvers`` passes the others).
+    ``kernel(plan)`` gives the kernel that steps the lanes recording ``plan``, with the arguments
+    of :func:`gearmodels.kernels.rk4.advance` (default: the model's RK4 kernel;
+    ``gearmodels.solvers`` passes the others).
     """
     if settings.steps_per_period != prepared.steps_per_period:
         raise ValueError(f"steps_per_period {settings.steps_per_period} differs from the prepared "
@@ -262,12 +263,12 @@ def advance_lanes(prepared: PreparedLanes, y: np.ndarray, settings: RK4Settings,
     series_slot = np.full(n_lanes, -1, dtype=np.int64)
     series_slot[np.asarray(series_lanes, dtype=np.int64)] = np.arange(len(series_lanes))
     out = Response.empty(model, n_lanes, settings, len(series_lanes), status)
-    kernel = kernel or model.kernels.state
+    step = (kernel or model.kernels.state)(out.plan)
     for c in prepared.chunks:
         a, b = c.start, c.stop
         y_chunk = np.ascontiguousarray(y[:, a:b])
-        kernel(y_chunk, c.constants, c.tables, c.dt, settings.transient_periods, kept,
-               float(settings.divergence_bound), series_slot[a:b], c.uniform_index, out.plan.groups,
+        step(y_chunk, c.constants, c.tables, c.dt, settings.transient_periods, kept,
+               float(settings.divergence_bound), series_slot[a:b], c.uniform_index,
                out.poincare[a:b], out.scalar_records[a:b], out.peak_records[a:b], out.series, out.status[a:b])
         y[:, a:b] = y_chunk
     return out

@@ -65,13 +65,13 @@ def integrate_newmark(model, params: dict, settings: NewmarkSettings, initial_st
     stable), the same step nodes, tables and records."""
     check_second_order(model)
     prepared = prepare_lanes(model, params, settings.steps_per_period, limit=None)
-    kernel = model.kernels.newmark
     tolerance, iterations = float(settings.newton_tolerance), int(settings.newton_iterations)
 
-    def step(*arguments):
-        kernel(*arguments, tolerance, iterations)
+    def kernel(plan):
+        newmark = model.kernels.newmark(plan)
+        return lambda *arguments: newmark(*arguments, tolerance, iterations)
 
-    return advance_lanes(prepared, prepared.initial_states(initial_state), settings, series_lanes, kernel=step)
+    return advance_lanes(prepared, prepared.initial_states(initial_state), settings, series_lanes, kernel=kernel)
 
 
 @dataclass(frozen=True)

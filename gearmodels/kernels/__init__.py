@@ -27,9 +27,11 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from gearmodels.kernels import crossing, newmark, orbit, rk4, saltation, tangent, unrolled
+from gearmodels.kernels import crossing, newmark, orbit, records, rk4, saltation, tangent, unrolled
 
 _BODIES = (rk4, crossing, newmark, saltation, tangent, orbit)
+#: the bodies that call the records pass: compiled once per record plan
+_RECORDING = (rk4, newmark)
 
 #: relative step of the finite-difference Jacobian: the cube root of the machine epsilon balances
 #: the truncation error of a central difference against rounding
@@ -91,17 +93,39 @@ class OrbitFunctions:
     jacobian: object
 
 
-@dataclass(frozen=True)
 class ModelKernels:
-    """A model's compiled kernels: ``state`` (:func:`gearmodels.kernels.rk4.advance`), ``newmark``
-    (:func:`gearmodels.kernels.newmark.advance_newmark`, second-order models), ``tangent``
-    (:func:`gearmodels.kernels.tangent.tangent`) and the orbit integrator's ``orbit`` functions;
-    numba compiles each on its first call."""
+    """A model's compiled kernels: the ``tangent`` lane kernel (:func:`gearmodels.kernels.tangent.tangent`),
+    the orbit integrator's ``orbit`` functions, and per record plan the ``state`` kernel
+    (:func:`gearmodels.kernels.rk4.advance`) and the ``newmark`` one
+    (:func:`gearmodels.kernels.newmark.advance_newmark`, second-order models), whose records pass
+    :mod:`gearmodels.kernels.records` generates for the plan; numba compiles each on its first call."""
 
-    state: object
-    tangent: object
-    orbit: OrbitFunctions
-    newmark: object
+    def __init__(self, namespace: dict, tag: str, model_name: str):
+        self._namespace, self._tag, self._model = namespace, tag, model_name
+        self.tangent = namespace["tangent"]
+        self.orbit = OrbitFunctions(*(namespace[f"orbit_{kind}"] for kind in
+                                      ("step", "run", "switching", "rhs", "saltation", "memory", "jacobian")))
+        self._recording: dict[bytes, dict] = {}
+
+    def state(self, plan):
+        """The RK4 lane kernel recording ``plan`` (:class:`gearmodels.models.base.RecordPlan`)."""
+        return self._for_plan(plan)["advance"]
+
+    def newmark(self, plan):
+        """The Newmark lane kernel recording ``plan``."""
+        return self._for_plan(plan)["advance_newmark"]
+
+    def _for_plan(self, plan) -> dict:
+        key = plan.groups.tobytes() + str(plan.groups.shape).encode()
+        if key not in self._recording:
+            namespace = dict(self._namespace)
+            source = records.records_pass(plan.groups)
+            exec(compile(source, f"<records pass of model {self._model}>", "exec"), namespace)
+            tag = hashlib.sha256((self._tag + source).encode()).hexdigest()[:16]
+            for body in _RECORDING:
+                _compile_bodies(body, namespace, f"{self._model}_{tag}")
+            self._recording[key] = namespace
+        return self._recording[key]
 
 
 @cache
@@ -131,6 +155,13 @@ def _compiled_copy(func, namespace: dict, name: str):
     copy = types.FunctionType(func.__code__, namespace, func.__name__, func.__defaults__)
     copy.__qualname__ = name
     return numba.njit(**func.kernel_options)(copy)
+
+
+def _compile_bodies(body, namespace: dict, suffix: str) -> None:
+    # every kernel body of the module, as a copy whose globals are ``namespace``
+    for name, func in vars(body).items():
+        if hasattr(func, "kernel_options") and func.__module__ == body.__name__:
+            namespace[name] = _compiled_copy(func, namespace, f"{name}_{suffix}")
 
 
 _BUILT: dict[int, ModelKernels] = {}
@@ -166,14 +197,8 @@ def model_kernels(model) -> ModelKernels:
     exec(compile(source, f"<kernel helpers of model {model.name}>", "exec"), namespace)
     tag = source_tag(functions, bound, source)
     for body in _BODIES:
-        for name, func in vars(body).items():
-            if hasattr(func, "kernel_options") and func.__module__ == body.__name__:
-                namespace[name] = _compiled_copy(func, namespace, f"{name}_{model.name}_{tag}")
-    built = ModelKernels(state=namespace["advance"], tangent=namespace["tangent"],
-                         orbit=OrbitFunctions(*(namespace[f"orbit_{kind}"]
-                                                for kind in ("step", "run", "switching", "rhs", "saltation", "memory",
-                                                             "jacobian"))),
-                         newmark=namespace["advance_newmark"])
+        _compile_bodies(body, namespace, f"{model.name}_{tag}")
+    built = ModelKernels(namespace, tag, model.name)
     _BUILT[id(model)] = built
     return built
 

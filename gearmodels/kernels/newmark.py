@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from gearmodels.kernels.body import kernel_body
-from gearmodels.kernels.rk4 import _close_period, _load_tile, _record_scratch, _unload_tile
+from gearmodels.kernels.rk4 import _close_period, _load_tile, _unload_tile
 from gearmodels.kernels.crossing import memory_step
 from gearmodels.kernels.slots import (_HAS_MEMORY, _IS_MEMORY, _N_CONSTANTS, _N_DOF, _N_STATE, _N_TABLES, _POSITIONS, _TILE, _VELOCITIES,
                                       _load_constants, _load_state, _load_tables, _spill_jacobian, _spill_state,
@@ -36,7 +36,7 @@ BETA, GAMMA = 0.25, 0.5
 
 
 @kernel_body()
-def advance_newmark(y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index, groups,
+def advance_newmark(y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index,
                     poincare, records, peaks, series, status, tolerance, max_iterations):
     """:func:`gearmodels.kernels.rk4.advance`'s arguments and outputs, then the Newton iteration's
     relative ``tolerance`` on the update of the accelerations and its ``max_iterations``."""
@@ -46,7 +46,6 @@ def advance_newmark(y, P, tv, dt, n_transient, n_kept, bound, series_slot, unifo
     tvt = np.empty((M, 3, _N_TABLES, _TILE))
     h = np.empty((3, M, _TILE))
     active = np.zeros(_TILE, dtype=np.bool_)
-    acc, qd = _record_scratch()
     # one lane's Newton scratch: accelerations at the step's ends, rhs, Jacobian, augmented matrix
     a0, a1 = np.empty(max(_N_DOF, 1)), np.empty(max(_N_DOF, 1))
     f = np.empty(_N_STATE)
@@ -68,7 +67,7 @@ def advance_newmark(y, P, tv, dt, n_transient, n_kept, bound, series_slot, unifo
                 if _HAS_MEMORY:
                     memory_step(ybuf, m, m + 1, Pt, tvt, h, m, crossing)
             _close_period(t0, L, p - n_transient, ybuf, M, tvt, Pt, h, active, bound, series_slot, uniform_index,
-                          groups, poincare, records, peaks, series, status, acc, qd)
+                          poincare, records, peaks, series, status)
         _unload_tile(t0, L, y, ybuf, M)
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from gearmodels.kernels.body import kernel_body
 from gearmodels.kernels.crossing import memory_step
 from gearmodels.kernels.slots import (_HAS_MEMORY, _N_CONSTANTS, _N_STATE, _N_TABLES, _TILE, _axpy, _load_constants, _load_state,
-                                      _load_tables, _quantity, _store_rk4, _subject, rhs)
+                                      _load_tables, _period_records, _store_rk4, _subject, rhs)
 
 _inline_jit = numba.njit(cache=True, nogil=True, inline="always")
 
@@ -24,7 +24,7 @@ TILE = 32
 
 
 @kernel_body()
-def advance(y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index, groups,
+def advance(y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index,
             poincare, records, peaks, series, status):
     M = dt.shape[0]
     # Tile-local copies, always _TILE lanes wide: with compile-time strides and trip count LLVM
@@ -37,16 +37,15 @@ def advance(y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index
     # full and sixth step and its inverse: a vector division per lane-step costs more than an rhs call
     h = np.empty((3, M, _TILE))
     active = np.zeros(_TILE, dtype=np.bool_)
-    acc, qd = _record_scratch()
     crossing = np.empty(_N_STATE)
     for t0 in range(0, y.shape[1], _TILE):
-        _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index, groups,
-                      poincare, records, peaks, series, status, ybuf, Pt, tvt, h, active, acc, qd, crossing)
+        _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index,
+                      poincare, records, peaks, series, status, ybuf, Pt, tvt, h, active, crossing)
 
 
 @kernel_body(inline=True)
-def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index, groups,
-                  poincare, records, peaks, series, status, ybuf, Pt, tvt, h, active, acc, qd, crossing):
+def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uniform_index,
+                  poincare, records, peaks, series, status, ybuf, Pt, tvt, h, active, crossing):
     M = dt.shape[0]
     L = _load_tile(t0, y, P, tv, dt, status, ybuf, M, Pt, tvt, h, active)
     for p in range(n_transient + n_kept):
@@ -66,13 +65,13 @@ def _advance_tile(t0, y, P, tv, dt, n_transient, n_kept, bound, series_slot, uni
             if _HAS_MEMORY:
                 memory_step(ybuf, m, m + 1, Pt, tvt, h, m, crossing)
         _close_period(t0, L, p - n_transient, ybuf, M, tvt, Pt, h, active, bound, series_slot, uniform_index,
-                      groups, poincare, records, peaks, series, status, acc, qd)
+                      poincare, records, peaks, series, status)
     _unload_tile(t0, L, y, ybuf, M)
 
 
 @kernel_body(inline=True)
-def _close_period(t0, L, kept, ybuf, M, tvt, Pt, h, active, bound, series_slot, uniform_index, groups,
-                  poincare, records, peaks, series, status, acc, qd):
+def _close_period(t0, L, kept, ybuf, M, tvt, Pt, h, active, bound, series_slot, uniform_index,
+                  poincare, records, peaks, series, status):
     # After every period of a tile, whatever the solver that stepped it: freeze the lanes that left
     # the bound, then (kept periods) the records, the Poincare sample and the series samples.
     N = uniform_index.shape[0]
@@ -90,7 +89,7 @@ def _close_period(t0, L, kept, ybuf, M, tvt, Pt, h, active, bound, series_slot, 
             h[:, :, lane] = 0.0
     if kept < 0:
         return
-    _period_records(ybuf, tvt, Pt, h[0], h[2], active, t0, kept, groups, records, peaks, acc, qd)
+    _period_records(ybuf, tvt, Pt, h[0], h[2], active, t0, kept, records, peaks)
     for lane in range(L):
         if not active[lane]:
             continue
@@ -163,20 +162,6 @@ def _hermite_extremum(x0, v0, x1, v1, h):
             + (3.0 * s2 - 2.0 * s3) * x1 + (s3 - s2) * h * v1)
 
 
-#: columns of a record group (one per subject): the subject, how the kernel reads it (its kind),
-#: the state, rate state, sign and clearance row it is read from, then the output column of each
-#: reduction (-1: not recorded) and the local-maxima record index
-SUBJECT, KIND, STATE, RATE, SIGN, ROW, MAX, MIN, FRACTION, ONSETS, SIGN_CHANGES, INTEGRAL, ONSET_RATE, PEAKS = range(14)
-GROUP_COLUMNS = 14
-#: the group column of each reduction of gearmodels.models.base.Record
-REDUCTION_COLUMNS = {"max": MAX, "min": MIN, "local_maxima": PEAKS, "fraction": FRACTION, "onsets": ONSETS,
-                     "sign_changes": SIGN_CHANGES, "integral": INTEGRAL, "onset_rate": ONSET_RATE}
-#: subject kinds: a position (its rate the velocity state ``RATE``), a clearance gap
-#: ``SIGN * y[STATE] - clearance`` of a position with the clearance a table or a constant row
-#: ``ROW``, a model quantity and any other state (both read through the model's functions)
-POSITION, TABLE_GAP, CONSTANT_GAP, QUANTITY, EVALUATED = range(5)
-
-
 @_inline_jit
 def _hermite_slope(q0, d0, q1, d1, h, s):
     """The rate (per unit tau) of the cubic Hermite interpolant of a step of length ``h`` at ``s``."""
@@ -199,168 +184,6 @@ def _hermite_root(q0, d0, q1, d1, h):
         if slope != 0.0:
             s = min(max(s - value / slope, 0.0), 1.0)
     return s
-
-
-#: rows of the per-lane record accumulators and of a step's subject values (one array each, so that
-#: the vectoriser sees one written base pointer per loop: with one array per accumulator its
-#: run-time alias checks between them exceed its budget and the lane loops stay scalar)
-ACC_HI, ACC_LO, ACC_HI_AT, ACC_LO_AT, ACC_POSITIVE, ACC_ONSETS, ACC_ONSET_RATE, ACC_CHANGES, ACC_AREA, ACC_PERIOD = range(10)
-Q0, D0, Q1, D1 = range(4)
-
-
-@kernel_body(inline=True)
-def _record_scratch():
-    """The record accumulators ``(10, _TILE)`` and a step's subject values ``(4, _TILE)``."""
-    return np.empty((10, _TILE)), np.empty((4, _TILE))
-
-
-@kernel_body(inline=True)
-def _period_records(ybuf, tvt, Pt, dt, per_step, active, t0, kept, groups, records, peaks, acc, qd):
-    """Every declared per-period record of one tile's active lanes (output lane ``t0 + lane``), from
-    the states at the period's step nodes: per subject (a state, a model quantity or a clearance
-    gap, with its rate) its maximum and minimum and local maxima (refined by the cubic Hermite
-    extremum where the rate changes sign), the fraction of the period it is positive, its upward
-    zero crossings, its largest rate at them and its sign changes (crossing times from the Hermite
-    root) and its integral (Hermite quadrature).
-
-    Positions and gaps are read straight from the step buffer, with their rates. A quantity's rate
-    costs a right-hand side and two more evaluations of the quantity, so unless an integral or local
-    maxima need it at every node it is taken only where a step is refined: on the steps with a
-    crossing, and on the three steps around the period's node extremes.
-    Lanes are innermost so that the step buffer streams through the cache once; the scalar pass
-    over a step runs only when some lane's subject or rate changes sign on it.
-    """
-    M = dt.shape[0]
-    n_peaks = peaks.shape[3]
-    found = np.zeros(_TILE, dtype=np.int64)
-    for g in range(groups.shape[0]):
-        kind = groups[g, KIND]
-        extremes = groups[g, MAX] >= 0 or groups[g, MIN] >= 0 or groups[g, PEAKS] >= 0
-        crossings = (groups[g, FRACTION] >= 0 or groups[g, ONSETS] >= 0 or groups[g, SIGN_CHANGES] >= 0
-                     or groups[g, ONSET_RATE] >= 0)
-        peak_record = groups[g, PEAKS]
-        rated = kind != QUANTITY or groups[g, INTEGRAL] >= 0 or peak_record >= 0
-        rated_extremes = extremes and rated
-        for lane in range(_TILE):
-            acc[ACC_HI, lane], acc[ACC_LO, lane] = -np.inf, np.inf
-            found[lane] = 0
-        acc[ACC_HI_AT:, :] = 0.0
-        for m in range(M):
-            _read_subject(ybuf, tvt, Pt, per_step, m, groups[g], rated, qd)
-            # every accumulator, needed or not, updated without a branch: the loop vectorises
-            turns = 0
-            for lane in range(_TILE):
-                step = dt[m, lane]
-                q0, d0, q1, d1 = qd[Q0, lane], qd[D0, lane], qd[Q1, lane], qd[D1, lane]
-                top, bottom = max(q0, q1), min(q0, q1)
-                acc[ACC_HI_AT, lane] = m if top > acc[ACC_HI, lane] else acc[ACC_HI_AT, lane]
-                acc[ACC_LO_AT, lane] = m if bottom < acc[ACC_LO, lane] else acc[ACC_LO_AT, lane]
-                acc[ACC_HI, lane] = max(acc[ACC_HI, lane], top)
-                acc[ACC_LO, lane] = min(acc[ACC_LO, lane], bottom)
-                acc[ACC_POSITIVE, lane] += step if (q0 > 0.0) & (q1 > 0.0) else 0.0
-                acc[ACC_AREA, lane] += step * (0.5 * (q0 + q1) + step * (d0 - d1) / 12.0)
-                acc[ACC_PERIOD, lane] += step
-                turns += (step > 0.0) & ((crossings & ((q0 > 0.0) != (q1 > 0.0)))
-                                         | (rated_extremes & ((d0 > 0.0) != (d1 > 0.0))))
-            if turns == 0:
-                continue
-            for lane in range(_TILE):
-                step = dt[m, lane]
-                if step <= 0.0:
-                    continue
-                q0, d0, q1, d1 = qd[Q0, lane], qd[D0, lane], qd[Q1, lane], qd[D1, lane]
-                if rated_extremes and (d0 > 0.0) != (d1 > 0.0):
-                    turning = _hermite_extremum(q0, d0, q1, d1, step)
-                    if d0 > 0.0:
-                        acc[ACC_HI, lane] = max(acc[ACC_HI, lane], turning)
-                        if peak_record >= 0 and found[lane] < n_peaks:
-                            peaks[t0 + lane, kept, peak_record, found[lane]] = turning
-                            found[lane] += 1
-                    else:
-                        acc[ACC_LO, lane] = min(acc[ACC_LO, lane], turning)
-                if crossings and (q0 > 0.0) != (q1 > 0.0):
-                    if not rated:
-                        q0, d0, q1, d1 = _evaluated_step(ybuf, Pt, tvt, m, lane, step, groups[g, SUBJECT])
-                    s = _hermite_root(q0, d0, q1, d1, step)
-                    acc[ACC_POSITIVE, lane] += step * (s if q0 > 0.0 else 1.0 - s)
-                    acc[ACC_CHANGES, lane] += 1.0
-                    if q0 <= 0.0:
-                        acc[ACC_ONSETS, lane] += 1.0
-                        acc[ACC_ONSET_RATE, lane] = max(acc[ACC_ONSET_RATE, lane], _hermite_slope(q0, d0, q1, d1, step, s))
-        if extremes and not rated:
-            for lane in range(_TILE):
-                _refine_node_extremes(ybuf, Pt, tvt, dt, lane, groups[g, SUBJECT], acc)
-        for lane in range(_TILE):
-            if not active[lane]:
-                continue
-            out = t0 + lane
-            for column, value in ((groups[g, MAX], acc[ACC_HI, lane]), (groups[g, MIN], acc[ACC_LO, lane]),
-                                  (groups[g, FRACTION], acc[ACC_POSITIVE, lane] / acc[ACC_PERIOD, lane]),
-                                  (groups[g, ONSETS], acc[ACC_ONSETS, lane]), (groups[g, SIGN_CHANGES], acc[ACC_CHANGES, lane]),
-                                  (groups[g, INTEGRAL], acc[ACC_AREA, lane]), (groups[g, ONSET_RATE], acc[ACC_ONSET_RATE, lane])):
-                if column >= 0:
-                    records[out, kept, column] = value
-
-
-@kernel_body(inline=True)
-def _refine_node_extremes(ybuf, Pt, tvt, dt, lane, subject, acc):
-    """An evaluated subject's extremes refined where its rate turns on the three steps around the
-    step of each node extreme (the true extreme lies on one of them)."""
-    M = dt.shape[0]
-    hi_at, lo_at = int(acc[ACC_HI_AT, lane]), int(acc[ACC_LO_AT, lane])
-    for m in range(max(min(hi_at, lo_at) - 1, 0), min(max(hi_at, lo_at) + 2, M)):
-        near_hi, near_lo = abs(m - hi_at) <= 1, abs(m - lo_at) <= 1
-        step = dt[m, lane]
-        if step <= 0.0 or not (near_hi or near_lo):
-            continue
-        q0, d0, q1, d1 = _evaluated_step(ybuf, Pt, tvt, m, lane, step, subject)
-        if near_hi and d0 > 0.0 and d1 <= 0.0:
-            acc[ACC_HI, lane] = max(acc[ACC_HI, lane], _hermite_extremum(q0, d0, q1, d1, step))
-        if near_lo and d0 < 0.0 and d1 >= 0.0:
-            acc[ACC_LO, lane] = min(acc[ACC_LO, lane], _hermite_extremum(q0, d0, q1, d1, step))
-
-
-@kernel_body(inline=True)
-def _read_subject(ybuf, tvt, Pt, per_step, m, group, rated, qd):
-    """A record subject and its rate at both ends of step ``m`` into ``qd``, one lane loop per kind
-    so that each stays branch-free (and vectorises)."""
-    kind, state, rate, row = group[KIND], group[STATE], group[RATE], group[ROW]
-    sign = float(group[SIGN])
-    if kind == POSITION:
-        for lane in range(_TILE):
-            qd[Q0, lane], qd[D0, lane] = ybuf[m, state, lane], ybuf[m, rate, lane]
-            qd[Q1, lane], qd[D1, lane] = ybuf[m + 1, state, lane], ybuf[m + 1, rate, lane]
-    elif kind == TABLE_GAP:
-        for lane in range(_TILE):
-            # the clearance's rate from the quadratic through its three stage values
-            a, b, c = tvt[m, 0, row, lane], tvt[m, 1, row, lane], tvt[m, 2, row, lane]
-            qd[Q0, lane] = sign * ybuf[m, state, lane] - a
-            qd[D0, lane] = sign * ybuf[m, rate, lane] - (4.0 * b - 3.0 * a - c) * per_step[m, lane]
-            qd[Q1, lane] = sign * ybuf[m + 1, state, lane] - c
-            qd[D1, lane] = sign * ybuf[m + 1, rate, lane] - (a - 4.0 * b + 3.0 * c) * per_step[m, lane]
-    elif kind == CONSTANT_GAP:
-        for lane in range(_TILE):
-            qd[Q0, lane] = sign * ybuf[m, state, lane] - Pt[row, lane]
-            qd[D0, lane] = sign * ybuf[m, rate, lane]
-            qd[Q1, lane] = sign * ybuf[m + 1, state, lane] - Pt[row, lane]
-            qd[D1, lane] = sign * ybuf[m + 1, rate, lane]
-    elif kind == QUANTITY and not rated:
-        for lane in range(_TILE):
-            par = _load_constants(Pt, lane)
-            qd[Q0, lane] = _quantity(_load_state(ybuf, m, lane), par, _load_tables(tvt, m, 0, lane), row)
-            qd[Q1, lane] = _quantity(_load_state(ybuf, m + 1, lane), par, _load_tables(tvt, m, 2, lane), row)
-            qd[D0, lane] = qd[D1, lane] = 0.0
-    else:
-        subject = group[SUBJECT]
-        for lane in range(_TILE):
-            step = 1.0 / per_step[m, lane] if per_step[m, lane] > 0.0 else 0.0
-            par = _load_constants(Pt, lane)
-            start, mid, end = _load_tables(tvt, m, 0, lane), _load_tables(tvt, m, 1, lane), _load_tables(
-                tvt, m, 2, lane)
-            qd[Q0, lane], qd[D0, lane] = _subject(_load_state(ybuf, m, lane), par, start, mid, end, 0.0, step,
-                                                  subject, rated)
-            qd[Q1, lane], qd[D1, lane] = _subject(_load_state(ybuf, m + 1, lane), par, start, mid, end, 1.0, step,
-                                                  subject, rated)
 
 
 @kernel_body(inline=True)

@@ -30,4 +30,6 @@ rhs = jacobian = switching = quantities = memory = _unbound
 _load_state = _load_constants = _load_tables = _axpy = _store_rk4 = _unbound
 _load_tangent = _matmul = _axpy_tangent = _store_tangent = _state_tuple = _nudged = _lagrange_tables = _unbound
 _orbit_state = _orbit_constants = _orbit_tables = _subject = _quantity = _unbound
+# the per-period records pass, generated per record plan by gearmodels.kernels.records
+_period_records = _unbound
 _spill_state = _spill_jacobian = _unbound

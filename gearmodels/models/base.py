@@ -15,7 +15,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from gearmodels.kernels.rk4 import (CONSTANT_GAP, EVALUATED, GROUP_COLUMNS, KIND, POSITION, QUANTITY, RATE, REDUCTION_COLUMNS,
+from gearmodels.kernels.records import (CONSTANT_GAP, EVALUATED, GROUP_COLUMNS, KIND, POSITION, QUANTITY, RATE, REDUCTION_COLUMNS,
                                    ROW, SIGN, STATE, SUBJECT, TABLE_GAP)
 from gearmodels.params import Choice, Harmonics, Param, ParameterError, ParamSet, State
 
@@ -256,7 +256,6 @@ class Model:
         if self.has_memory != (self.memory is not None) or (self.has_memory and self.switching is None):
             raise ModelError(f"model {self.name!r}: memory states (State(memory=True)) need a memory function and "
                              "switching functions, and a memory function needs memory states")
-        self._check_contacts()
 
     @property
     def has_memory(self) -> bool:
@@ -266,6 +265,8 @@ class Model:
         """The records of a kernel call: the observable's maximum and minimum (``x_max``, ``x_min``),
         its local maxima when ``max_local_maxima > 0``, the model's own ``records`` and, with
         ``metrics``, every contact's (:meth:`Contact.records`)."""
+        if metrics:
+            self._check_contacts()
         observable = self.states[self.observable].name
         records = (Record("x_max", "max", observable, "per-period maximum of the observable"),
                    Record("x_min", "min", observable, "per-period minimum of the observable"),
@@ -374,8 +375,10 @@ class Model:
         return model_kernels(self)
 
     def check_functions(self) -> Sizes:
-        """The kernel sizes, once ``rhs``, ``jacobian`` and ``switching`` are checked to return as
-        many values as the declarations say (evaluated as Python on a sample point)."""
+        """The kernel sizes, once the contacts' declarations are checked and ``rhs``, ``jacobian``
+        and ``switching`` to return as many values as the declarations say (evaluated as Python on a
+        sample point)."""
+        self._check_contacts()
         sizes = self.sizes
         y, p, c = (1.0,) * sizes.states, (0.5,) * sizes.constants, (0.25,) * sizes.tables
         expected = {"rhs": sizes.states, "jacobian": sizes.states**2, "quantities": sizes.quantities}

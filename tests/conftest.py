@@ -6,6 +6,7 @@ import subprocess
 import sys
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,6 +22,10 @@ TINY = ["study.axes.frequency.linspace=[0.6,1.8,10]", "solver.transient_periods=
         "solver.kept_periods=16", "solver.max_period=4", "chunk_points=10", "progress=false",
         "executor.n_workers=1", "executor.dashboard_address=null"]
 
+#: with TINY: 2 x 3 x 40 points in 12 chunks of about a third of a second each on this machine
+SLOW = ["study.axes.frequency.linspace=[0.6,1.8,40]", "chunk_points=20", "solver.transient_periods=20000",
+        "study.series=[]"]
+
 
 def make_config(tmp_path, *overrides):
     """The validated Config that `python -m pipeline <overrides>` would run, rooted in tmp_path."""
@@ -34,9 +39,47 @@ def run_cli(*args, cwd=None, timeout=300, pythonpath=()):
                           cwd=cwd or ROOT, env=env, timeout=timeout)
 
 
+def run_cli_batch(runs, **kwargs):
+    """``run_cli(*args, **kwargs)`` for every ``args`` in ``runs``, as many at once as there are cores:
+    each is still a fresh process of its own; only their start-ups (imports, Hydra) overlap."""
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        return list(pool.map(lambda args: run_cli(*args, **kwargs), runs))
+
+
+def cli_per_case(request, tmp_path_factory, test_name: str, command) -> dict:
+    """For a module fixture: ``python -m pipeline`` once per ``overrides`` parameter of the test
+    ``test_name`` (in the requesting module) that this session runs, no more, each in a fresh folder
+    and with the arguments ``command(folder, overrides)``, concurrently (:func:`run_cli_batch`).
+    Returns ``{tuple(overrides): (result, folder)}``."""
+    cases = [tuple(item.callspec.params["overrides"]) for item in request.session.items
+             if getattr(item, "originalname", None) == test_name and item.module is request.module]
+    folders = [tmp_path_factory.mktemp(test_name[:30]) for _ in cases]
+    results = run_cli_batch([command(folder, overrides) for folder, overrides in zip(folders, cases)])
+    return {overrides: (result, folder) for overrides, result, folder in zip(cases, results, folders)}
+
+
 @pytest.fixture
 def tiny(tmp_path):
     return lambda *extra: make_config(tmp_path, *TINY, *extra)
+
+
+def _reference_store(tmp_path_factory, *overrides):
+    from pipeline.run import run_study
+
+    return run_study(make_config(tmp_path_factory.mktemp("reference"), *TINY, *overrides))
+
+
+@pytest.fixture(scope="session")
+def tiny_reference(tmp_path_factory):
+    """The store that ``run_study(tiny())`` makes, computed once per session: a reference to
+    compare with, never to write to."""
+    return _reference_store(tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def slow_reference(tmp_path_factory):
+    """The store that ``run_study(tiny(*SLOW))`` makes, computed once per session (as ``tiny_reference``)."""
+    return _reference_store(tmp_path_factory, *SLOW)
 
 
 @dataclass

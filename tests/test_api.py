@@ -5,7 +5,6 @@ import xarray as xr
 
 from pipeline import api, executor
 from pipeline.config import ConfigError
-from pipeline.run import run_study
 from tests.conftest import ROOT
 from tests.test_pipeline import comparable
 
@@ -15,12 +14,11 @@ TINY = {"study.axes.frequency.linspace": [0.6, 1.8, 10], "solver.transient_perio
         "executor.dashboard_address": None}
 
 
-def test_a_study_run_by_name_returns_the_store_the_command_line_makes(tiny, tmp_path):
-    reference = run_study(tiny())
+def test_a_study_run_by_name_returns_the_store_the_command_line_makes(tmp_path, tiny_reference):
     ds = api.run("quickstart", TINY, results_root=tmp_path / "api", stage="run")
     assert isinstance(ds, xr.Dataset) and ds.sizes["frequency"] == 10
     path = api.store_of("quickstart", tmp_path / "api")
-    xr.testing.assert_identical(comparable(path), comparable(reference))
+    xr.testing.assert_identical(comparable(path), comparable(tiny_reference))
     xr.testing.assert_identical(api.open_study("quickstart", tmp_path / "api").load(), xr.open_zarr(path).load())
     # the command line's list form says the same
     again = api.run("quickstart", [f"{k}={v}" for k, v in {**TINY, "executor.dashboard_address": "null"}.items()],

@@ -14,7 +14,7 @@ from pipeline.config import ConfigError, check_writable, store_path
 from pipeline.plan import make_plan
 from pipeline.run import prepare
 from pipeline.store import create_or_open
-from tests.conftest import make_config, run_cli
+from tests.conftest import cli_per_case, make_config, run_cli
 
 BAD = [
     (["model.params.xi=-0.1"], "model.params.xi", "xi >= 0"),
@@ -75,18 +75,32 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize("overrides, key, allowed", BAD, ids=[b[0][0][:40] for b in BAD])
-def test_bad_config_is_refused_with_one_line(tmp_path, overrides, key, allowed):
+def _with_unwritable_studies(folder):
     # an extra config directory holds studies that cannot be written as overrides
-    (tmp_path / "conf" / "study").mkdir(parents=True)
-    (tmp_path / "conf" / "study" / "empty.yaml").write_text("# @package _global_\nstudy:\n  name: empty\n  axes: {}\n")
-    (tmp_path / "conf" / "study" / "broken.yaml").write_text("# @package _global_\nstudy:\n  name: broken\n  axes: {a: [1,\n")
-    result = run_cli(f"results_root={tmp_path / 'results'}", f"hydra.searchpath=[file://{tmp_path / 'conf'}]", *overrides)
+    (folder / "conf" / "study").mkdir(parents=True)
+    (folder / "conf" / "study" / "empty.yaml").write_text("# @package _global_\nstudy:\n  name: empty\n  axes: {}\n")
+    (folder / "conf" / "study" / "broken.yaml").write_text("# @package _global_\nstudy:\n  name: broken\n  axes: {a: [1,\n")
+    return folder
+
+
+@pytest.fixture(scope="module")
+def refusals(request, tmp_path_factory):
+    """Each BAD case's run of the command line, all run at once: ``{tuple(overrides): (result, folder)}``."""
+    def command(folder, overrides):
+        conf = _with_unwritable_studies(folder) / "conf"
+        return (f"results_root={folder / 'results'}", f"hydra.searchpath=[file://{conf}]", *overrides)
+
+    return cli_per_case(request, tmp_path_factory, "test_bad_config_is_refused_with_one_line", command)
+
+
+@pytest.mark.parametrize("overrides, key, allowed", BAD, ids=[b[0][0][:40] for b in BAD])
+def test_bad_config_is_refused_with_one_line(refusals, overrides, key, allowed):
+    result, folder = refusals[tuple(overrides)]
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 2, result.stderr
     assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
     assert key in lines[0] and allowed in lines[0], lines[0]
-    assert not (tmp_path / "results").exists()
+    assert not (folder / "results").exists()
 
 
 def test_a_step_beyond_rk4_stability_is_refused_before_any_work(tmp_path):

@@ -13,7 +13,7 @@ from gearmodels.analysis.orbits import Flow, shoot
 from gearmodels.analysis.periodicity import detect_period
 from pipeline.continuation import continuation_due, continuation_hash
 from pipeline.plan import make_plan
-from tests.conftest import make_config, run_cli
+from tests.conftest import cli_per_case, make_config, run_cli
 
 SDOF = get_model("sdof")
 RESONANCE = {"xi": 0.05, "f_m": 0.1, "f_h": 0.1, "kappa": [0.0], "b": 1.0}
@@ -120,13 +120,21 @@ BAD = [
 ]
 
 
+@pytest.fixture(scope="module")
+def refusals(request, tmp_path_factory):
+    """Each BAD case's run of the command line, all run at once: ``{tuple(overrides): (result, folder)}``."""
+    return cli_per_case(request, tmp_path_factory, "test_bad_continuation_settings_are_refused_before_any_work",
+                        lambda folder, overrides: (f"results_root={folder / 'results'}", "study=seed002_periodic_orbits",
+                                                   *overrides))
+
+
 @pytest.mark.parametrize("overrides, key, allowed", BAD, ids=[b[0][0][:40] for b in BAD])
-def test_bad_continuation_settings_are_refused_before_any_work(tmp_path, overrides, key, allowed):
-    result = run_cli(f"results_root={tmp_path / 'results'}", "study=seed002_periodic_orbits", *overrides)
+def test_bad_continuation_settings_are_refused_before_any_work(refusals, overrides, key, allowed):
+    result, folder = refusals[tuple(overrides)]
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 2 and len(lines) == 1, result.stderr
     assert key in lines[0] and allowed in lines[0], lines[0]
-    assert not (tmp_path / "results").exists()
+    assert not (folder / "results").exists()
 
 
 def test_a_continuation_step_count_too_small_is_refused_under_its_own_key(tmp_path):

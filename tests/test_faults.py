@@ -13,17 +13,12 @@ from pipeline.config import ExecutorConfig, store_path
 from pipeline.executor import open_client
 from pipeline.run import run_study
 from pipeline.store import done_mask, write_counts
-from tests.conftest import ROOT, TINY, run_cli, run_in_thread, wait_until
+from tests.conftest import ROOT, SLOW, TINY, run_cli, run_in_thread, wait_until
 from tests.test_pipeline import comparable
-
-# 2 x 3 x 40 points in 12 chunks of about a third of a second each on this machine
-SLOW = ["study.axes.frequency.linspace=[0.6,1.8,40]", "chunk_points=20", "solver.transient_periods=20000",
-        "study.series=[]"]
 
 
 @pytest.mark.parametrize("victims", [1, 2])
-def test_sweep_survives_killed_workers_and_never_recomputes_a_finished_chunk(tiny, tmp_path, victims):
-    reference = run_study(tiny(*SLOW))
+def test_sweep_survives_killed_workers_and_never_recomputes_a_finished_chunk(tiny, tmp_path, victims, slow_reference):
     with open_client(ExecutorConfig(n_workers=2, dashboard_address=None)) as client:
         cfg = tiny(*SLOW, f"results_root={tmp_path / 'killed'}", "executor=distributed",
                    f"executor.address={client.scheduler.address}")
@@ -40,11 +35,10 @@ def test_sweep_survives_killed_workers_and_never_recomputes_a_finished_chunk(tin
         assert runner.outcome == ["finished"], runner.outcome
     assert done_mask(path).all()
     assert (write_counts(path)[finished] == 1).all(), write_counts(path)
-    xr.testing.assert_identical(comparable(path), comparable(reference))
+    xr.testing.assert_identical(comparable(path), comparable(slow_reference))
 
 
-def test_rerun_after_a_killed_client_resumes_without_recomputing(tiny, tmp_path):
-    reference = run_study(tiny(*SLOW))
+def test_rerun_after_a_killed_client_resumes_without_recomputing(tiny, tmp_path, slow_reference):
     with open_client(ExecutorConfig(n_workers=2, dashboard_address=None)) as client:
         args = [*TINY, *SLOW, f"results_root={tmp_path / 'killed'}", "executor=distributed",
                 f"executor.address={client.scheduler.address}"]
@@ -62,4 +56,4 @@ def test_rerun_after_a_killed_client_resumes_without_recomputing(tiny, tmp_path)
         assert rerun.returncode == 0, rerun.stderr
     assert done_mask(path).all()
     assert (write_counts(path)[finished] == 1).all()  # no finished chunk was computed again
-    xr.testing.assert_identical(comparable(path), comparable(reference))
+    xr.testing.assert_identical(comparable(path), comparable(slow_reference))

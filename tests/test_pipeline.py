@@ -49,8 +49,8 @@ def test_study_runs_end_to_end_and_opens_with_plain_xarray(tiny):
     assert ds.attrs["config_hash"] == make_plan(cfg).config_hash
 
 
-def test_interrupted_run_resumes_without_recomputing_and_matches_an_uninterrupted_run(tiny, tmp_path, monkeypatch):
-    reference = run_study(tiny())
+def test_interrupted_run_resumes_without_recomputing_and_matches_an_uninterrupted_run(tiny, tmp_path, monkeypatch,
+                                                                                   tiny_reference):
     cfg = tiny(f"results_root={tmp_path / 'interrupted'}")
     path = store_path(cfg)
     # an interrupted run: the store exists and two of its six chunks were finished
@@ -59,7 +59,7 @@ def test_interrupted_run_resumes_without_recomputing_and_matches_an_uninterrupte
         run_chunk(plan, str(path), cid)
     run_study(cfg)
     assert (write_counts(path) == 1).all()
-    xr.testing.assert_identical(comparable(path), comparable(reference))
+    xr.testing.assert_identical(comparable(path), comparable(tiny_reference))
 
     # a finished study returns at once: no cluster is started and nothing is rewritten
     def no_cluster(*args, **kwargs):

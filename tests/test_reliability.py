@@ -17,8 +17,7 @@ from pipeline.plan import make_plan
 from pipeline.run import RunFailed, run_study
 from pipeline.store import code_records, create_or_open, done_mask, write_counts
 from pipeline.tasks import ChunkOutcome, run_chunk
-from tests.conftest import ROOT, TINY, end_process_group, make_config, run_cli, wait_until
-from tests.test_faults import SLOW
+from tests.conftest import ROOT, SLOW, TINY, end_process_group, make_config, run_cli, wait_until
 from tests.test_pipeline import comparable
 
 
@@ -162,8 +161,7 @@ def small_disk(tmp_path):
         subprocess.run(["umount", "-l", str(mount)], check=False)
 
 
-def test_a_full_disk_stops_the_run_at_once_and_the_rerun_completes(tiny, tmp_path, small_disk):
-    reference = run_study(tiny(*SLOW))
+def test_a_full_disk_stops_the_run_at_once_and_the_rerun_completes(small_disk, slow_reference):
     args = [*TINY, *SLOW, f"results_root={small_disk}", "executor.n_workers=2"]
     path = small_disk / "quickstart" / "store.zarr"
     proc = cli(*args)
@@ -180,7 +178,7 @@ def test_a_full_disk_stops_the_run_at_once_and_the_rerun_completes(tiny, tmp_pat
     rerun = run_cli(*args)
     assert rerun.returncode == 0, rerun.stderr
     assert (write_counts(path)[finished] == 1).all()
-    xr.testing.assert_identical(comparable(path), comparable(reference))
+    xr.testing.assert_identical(comparable(path), comparable(slow_reference))
 
 
 @pytest.mark.parametrize("lost", ["scheduler", "workers"])

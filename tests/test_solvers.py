@@ -18,7 +18,6 @@ from gearmodels.params import ParameterError
 from gearmodels.solvers import SOLVERS, NewmarkSettings, get_solver, integrate_newmark
 from pipeline.config import ConfigError
 from pipeline.plan import make_plan
-from pipeline.run import run_study
 from tests.conftest import TINY, make_config, run_cli
 from tests.lorenz_model import MODEL as LORENZ
 
@@ -134,11 +133,11 @@ def test_solver_method_is_validated_and_its_settings_hashed(tmp_path):
     assert set(SOLVERS) == {"rk4", "newmark"}
 
 
-def test_study_end_to_end_with_newmark_has_the_rk4_store_shape(tmp_path):
+def test_study_end_to_end_with_newmark_has_the_rk4_store_shape(tmp_path, tiny_reference):
     result = run_cli(*TINY, "solver=newmark", "stage=run", f"results_root={tmp_path / 'newmark'}")
     assert result.returncode == 0, result.stderr
     newmark = xr.open_zarr(tmp_path / "newmark" / "quickstart" / "store.zarr").load()
-    rk4 = xr.open_zarr(run_study(make_config(tmp_path / "rk4", *TINY, "stage=run"))).load()
+    rk4 = xr.open_zarr(tiny_reference).load()
     assert (newmark.status == STATUS_OK).all()
     assert {n: v.dims for n, v in newmark.variables.items()} == {n: v.dims for n, v in rk4.variables.items()}
     assert "method: newmark" in newmark.attrs["config_yaml"]

@@ -23,6 +23,12 @@ progress: true
 # pipeline/plan.py, grid.py, tasks.py) is refused on resume; true mixes them, recorded per chunk
 resume_with_changed_code: false
 
+study:
+  # the contact metrics of every grid point, for every contact the model declares (Model.contacts;
+  # gearmodels/analysis/metrics.py): dlc, dc1, tsi, onsets and impact velocities per flank, static_force
+  # and the per-period force_max, force_min, over the dimension contact; true needs a model with contacts
+  metrics: false
+
 # per-point nonlinear analyses, off unless a study asks (docs/models.md: "Lyapunov exponents",
 # "Motion classification"); stored as lyapunov, lyapunov_per_period, zero_one_K and motion
 analysis:

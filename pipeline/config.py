@@ -136,6 +136,9 @@ class StudyConfig:
     plots: PlotConfig = field(default_factory=PlotConfig)
     continued: ContinuedConfig = field(default_factory=ContinuedConfig)
     continuation: ContinuationConfig = field(default_factory=ContinuationConfig)
+    # the contact metrics (dynamic load, disengagement, tooth impacts) of every grid point, for every
+    # contact the model declares (Model.contacts; gearmodels/analysis/metrics.py)
+    metrics: bool = False
 
 
 @dataclass

@@ -16,6 +16,7 @@ import numpy as np
 import yaml
 
 from gearmodels import RK4Settings
+from gearmodels.analysis.metrics import METRIC_VARIABLES
 from gearmodels.integrate import ACCURACY_LIMIT, step_refusal, steps_needed
 from gearmodels.models import get_model, model_module
 from gearmodels.models.base import ModelError
@@ -26,7 +27,8 @@ from pipeline.grid import Grid, auto_chunk_shape, axis_length, build_grid
 
 #: config sections the hash covers: physics, grid and numerics; not executor, chunking or paths
 HASHED_KEYS = ("model.name", "model.params (all, defaults filled)", "model.initial_state",
-               "study.axes", "study.series", "study.continued", "solver.*", "analysis.* (when an analysis is on)")
+               "study.axes", "study.series", "study.continued", "study.metrics (when on)", "solver.*",
+               "analysis.* (when an analysis is on)")
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,8 @@ class StudyPlan:
     # the module defining the model, so that a worker process in which it is not registered (a
     # model from outside the package, registered by a call) imports it; outside the config hash
     model_module: str | None = None
+    # the contact metrics of every point (study.metrics): stored for every contact of the model
+    metrics: bool = False
 
     @property
     def model(self):
@@ -66,16 +70,25 @@ class StudyPlan:
 
     def estimated_store_bytes(self) -> int:
         return store_bytes(self.grid.size, len(self.model.states), self.solver, len(self.series_points),
-                           len(self.model.outputs), len(self.model.records))
+                           len(self.model.outputs), len(self.model.records), self.n_metric_contacts)
+
+    @property
+    def n_metric_contacts(self) -> int:
+        """The contacts whose metrics the store holds (none with the metrics off)."""
+        return len(self.model.contacts) if self.metrics else 0
 
     def estimated_task_bytes(self) -> int:
         """Peak working memory of one task: the chunk's records (computed, then reshaped and
         encoded for the store) and the kernel tables, which are built per 256 lanes; the series
-        outputs build such tables for every series sample."""
+        outputs build such tables for every series sample. With the metrics, each contact's
+        records in the kernel's output and the metrics reduced from them."""
         lanes = math.prod(self.grid.chunk_shape)
         n_state = len(self.model.states)
-        per_lane = self.solver.kept_periods * (n_state + 2 + len(self.model.records)
-                                               + self.solver.local_maxima_per_period) + 2
+        n_contacts = self.n_metric_contacts
+        contact_records = sum(len(c.records()) for c in self.model.contacts) if n_contacts else 0
+        per_lane = (self.solver.kept_periods * (n_state + 2 + len(self.model.records) + contact_records
+                                                + self.solver.local_maxima_per_period) + 2
+                    + metric_values(self.solver.kept_periods, n_contacts))
         tables = (self.solver.steps_per_period + 2) * 3 * 4 * min(lanes, 256)
         per_sample = n_state + (len(self.model.outputs) + 3 * 4 if self.model.outputs else 0)
         series = len(self.series_points) * self.solver.kept_periods * self.solver.steps_per_period * per_sample
@@ -89,17 +102,25 @@ def rk4_settings(s: SolverConfig) -> RK4Settings:
                        max_local_maxima=s.local_maxima_per_period)
 
 
-def solver_settings(s: SolverConfig):
-    """The selected solver (``solver.method``) and its settings."""
+def solver_settings(s: SolverConfig, metrics: bool = False):
+    """The selected solver (``solver.method``) and its settings; ``metrics``: the kernels also
+    record every contact's metrics records (study.metrics)."""
     solver = get_solver(s.method)
-    return solver, solver.make_settings({**asdict(rk4_settings(s)), **asdict(s)})
+    return solver, solver.make_settings({**asdict(rk4_settings(s)), **asdict(s), "metrics": metrics})
+
+
+def metric_values(kept_periods: int, n_contacts: int) -> int:
+    """Values per grid point of the contact metrics (gearmodels.analysis.metrics.METRIC_VARIABLES)."""
+    return n_contacts * sum(kept_periods if v.per_period else 1 for v in METRIC_VARIABLES.values())
 
 
 def store_bytes(n_points: int, n_state: int, solver: SolverConfig, n_series: int, n_output: int = 0,
-                n_records: int = 0) -> int:
+                n_records: int = 0, n_contacts: int = 0) -> int:
     """Uncompressed size of a store: its upper bound on disk (``n_records``: the model's own per-period
-    records; a local-maxima one counted as one value per period)."""
-    per_point = solver.kept_periods * (n_state + 2 + n_records + solver.local_maxima_per_period) + 2
+    records; a local-maxima one counted as one value per period; ``n_contacts``: the contacts whose
+    metrics are stored)."""
+    per_point = (solver.kept_periods * (n_state + 2 + n_records + solver.local_maxima_per_period) + 2
+                 + metric_values(solver.kept_periods, n_contacts))
     series = n_series * solver.kept_periods * solver.steps_per_period * (n_state + n_output)
     return 8 * (n_points * per_point + series)
 
@@ -121,6 +142,9 @@ def make_plan(cfg: Config) -> StudyPlan:
         solver.check_model(model)
     except ModelError as exc:
         raise ConfigError(f"solver.method = {solver.name!r}: {exc}") from None
+    if cfg.study.metrics and not model.contacts:
+        raise ConfigError(f"study.metrics = true is not allowed: model {model.name!r} declares no contacts "
+                          "(Model.contacts): allowed false")
     if cfg.analysis.lyapunov and solver.name != "rk4":
         raise ConfigError(f"analysis.lyapunov integrates the variational equations with RK4, not with solver.method "
                           f"= {solver.name!r}: allowed solver=rk4, or analysis.lyapunov=false")
@@ -142,7 +166,9 @@ def make_plan(cfg: Config) -> StudyPlan:
         "model": {"name": model.name, "params": _jsonable(params), "initial_state": list(initial)},
         "study": {"axes": _jsonable({a.name: {"param": a.param, "values": list(a.values), "cases": a.cases}
                                      for a in grid.axes}),
-                  "series": [list(p) for p in series]},
+                  "series": [list(p) for p in series],
+                  # absent when off: the hashes of stores without metrics stay as they were
+                  **({"metrics": True} if cfg.study.metrics else {})},
         # the selected solver's settings: the hashes of rk4 stores stay as they were
         "solver": selected_settings(cfg.solver.method, asdict(cfg.solver)),
         # absent when off: the hashes of stores without analyses stay as they were
@@ -160,7 +186,8 @@ def make_plan(cfg: Config) -> StudyPlan:
     return StudyPlan(cfg.study.name, model.name, params, initial, grid, cfg.solver, series,
                      yaml.safe_dump(resolved, sort_keys=False), digest, poincare_points=poincare_points,
                      basin_axes=basins, analysis=cfg.analysis, table_points=table_points,
-                     continuation=cfg.study.continuation, model_module=model_module(model.name))
+                     continuation=cfg.study.continuation, model_module=model_module(model.name),
+                     metrics=cfg.study.metrics)
 
 
 def analyses_on(analysis: AnalysisConfig) -> bool:

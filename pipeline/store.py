@@ -38,6 +38,7 @@ import zarr
 from zarr.codecs import BloscCodec, Crc32cCodec, ZstdCodec
 
 from gearmodels.analysis.classify import MOTION_CODES
+from gearmodels.analysis.metrics import METRIC_VARIABLES, TSI_CODES, TSI_UNKNOWN
 from gearmodels.analysis.periodicity import DIVERGED, NOT_PERIODIC
 from pipeline.config import ConfigError
 from pipeline.fingerprint import code_fingerprint, describe_change
@@ -163,6 +164,10 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
     analysis_variables, analysis_coords = _analysis_template(plan, empty)
     variables.update(analysis_variables)
     coords.update(analysis_coords)
+    if plan.metrics:
+        metric_variables, metric_coords = _metrics_template(plan, empty)
+        variables.update(metric_variables)
+        coords.update(metric_coords)
     coords["cycle"] = ("cycle", np.arange(kept), {"long_name": "kept forcing period, counted after the transient"})
     coords["state"] = ("state", np.array(model.state_names, dtype=object),
                        {"long_name": "state component: " + "; ".join(f"{s.name} = {s.long_name}" for s in model.states)})
@@ -174,7 +179,7 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
         coords.update(series_coords)
     ds = xr.Dataset({k: xr.Variable(*v) for k, v in variables.items()},
                     coords={k: xr.Variable(*v) for k, v in coords.items()})
-    for name in _STATUS_OF + tuple(r.name for r in model.records):
+    for name in _STATUS_OF + tuple(r.name for r in model.records) + tuple(METRIC_VARIABLES):
         if name in ds.data_vars:
             ds.variables[name].attrs["ancillary_variables"] = "status"
     ds.attrs.update(
@@ -224,6 +229,36 @@ def _analysis_template(plan: StudyPlan, empty):
                         f"{analysis.zero_one_threshold:g}, periodic_beyond_max_period lambda_1 < "
                         f"-{analysis.lyapunov_tol:g} and K <= {analysis.zero_one_threshold:g}, unresolved when "
                         "the indicators disagree")})
+    return variables, coords
+
+
+def _metrics_template(plan: StudyPlan, empty):
+    """The contact metrics (gearmodels/analysis/metrics.py) over ``grid + ("contact",)``, the per-period
+    force extremes over ``grid + ("cycle", "contact")``, and the ``contact`` coordinate."""
+    dims, kept, contacts = plan.grid.dims, plan.solver.kept_periods, plan.model.contacts
+    n_contacts = len(contacts)
+    variables = {}
+    for name, described in METRIC_VARIABLES.items():
+        attrs = {"long_name": described.long_name, "units": described.units}
+        if name == "tsi":
+            codes = sorted(TSI_CODES)
+            variables[name] = (dims + ("contact",), empty((n_contacts,), dtype=np.int8, fill=TSI_UNKNOWN), {
+                **attrs, "flag_values": codes, "flag_meanings": " ".join(TSI_CODES[c] for c in codes),
+                "comment": f"{TSI_UNKNOWN}: not computed or diverged; double_sided_impacts: back-side contact in "
+                           "some kept period; drive_side_impacts: the contact separates (dc1 > 0), drive side only"})
+        elif described.per_period:
+            variables[name] = (dims + ("cycle", "contact"), empty((kept, n_contacts)),
+                               {**attrs, "comment": "per kept forcing period, refined inside the step"})
+        elif name == "static_force":
+            variables[name] = (dims + ("contact",), empty((n_contacts,)),
+                               {**attrs, "comment": "the contact's static_force (Model.contacts) at the point's "
+                                                    "parameters"})
+        else:
+            variables[name] = (dims + ("contact",), empty((n_contacts,)),
+                               {**attrs, "comment": "over the kept periods; NaN where the point diverged"
+                                                    + (" or static_force is 0" if name == "dlc" else "")})
+    coords = {"contact": ("contact", np.array([c.name for c in contacts], dtype=object),
+                          {"long_name": "contact: " + "; ".join(f"{c.name} = {c.long_name}" for c in contacts)})}
     return variables, coords
 
 
@@ -293,6 +328,8 @@ def create_or_open(path: Path, plan: StudyPlan) -> StudyPlan:
     for name in ("period", "status", "motion"):
         if name in encoding:
             encoding[name]["fill_value"] = NOT_COMPUTED
+    if "tsi" in encoding:
+        encoding["tsi"]["fill_value"] = TSI_UNKNOWN
     template.to_zarr(str(staging), compute=False, mode="w-", zarr_format=3, consolidated=False, encoding=encoding)
     group = zarr.open_group(str(staging), mode="r+")
     # the chunking is how the store was cut, not what it holds: bookkeeping, not dataset attrs

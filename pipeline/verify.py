@@ -24,15 +24,19 @@ import numpy as np
 import zarr
 from zarr.codecs import Crc32cCodec
 
+from gearmodels.analysis.metrics import METRIC_VARIABLES
 from pipeline.plan import StudyPlan
 from pipeline.store import BOOKKEEPING, build_template, chunk_file, chunk_indices, chunk_selection, with_store_chunking
 
 log = logging.getLogger("pipeline")
 GRIDDED = ("poincare", "x_max", "x_min", "period", "status", "local_maxima", "lyapunov", "lyapunov_per_period",
-           "zero_one_K", "motion")
+           "zero_one_K", "motion") + tuple(METRIC_VARIABLES)
 SERIES = ("series", "series_output")
 #: records that are finite wherever the status is ok
-FINITE_WHERE_OK = ("poincare", "x_max", "x_min")
+FINITE_WHERE_OK = ("poincare", "x_max", "x_min") + tuple(name for name in METRIC_VARIABLES if name not in ("dlc", "tsi"))
+#: contact metrics valid where the status is ok only in relation to each other: a class (tsi >= 0),
+#: and a finite dlc wherever its static force is not 0 (one zarr chunk per grid chunk each)
+RELATED_METRICS = ("dlc", "static_force", "tsi")
 
 
 class BadChunk(NamedTuple):
@@ -56,7 +60,7 @@ class Report:
     missing_files: list[str] = field(default_factory=list)
     data_without_done: list[int] = field(default_factory=list)
     bad_chunks: list[BadChunk] = field(default_factory=list)  # present but undecodable or checksum mismatch
-    nan_where_done: int = 0  # points marked ok in a done chunk with a non-finite record
+    nan_where_done: int = 0  # points marked ok in a done chunk with a non-finite record (or no TSI class)
     nan_chunks: list[int] = field(default_factory=list)
     wrong_coordinates: list[str] = field(default_factory=list)
     missing_metadata: list[str] = field(default_factory=list)  # per-array zarr.json lost or altered
@@ -244,16 +248,23 @@ def _check_done_chunk(group: zarr.Group, chunk, owned: list[tuple[str, tuple]], 
     finite = np.ones(chunk.shape, dtype=bool)
     status = None
     intact = True
+    related = {}
     for name, index in owned:
         values = _decoded(group[name], name, index, chunk.id, report)
         if values is None:
             intact = False
-        elif name == "status":
+            continue
+        if name == "status":
             status = values
-        elif name in finite_where_ok:
+        if name in finite_where_ok:
             finite &= np.isfinite(values).all(axis=tuple(range(len(chunk.shape), values.ndim)))
+        if name in RELATED_METRICS:
+            related[name] = values
     if not intact:
         return
+    if related:
+        finite &= (related["tsi"] >= 0).all(axis=-1)
+        finite &= (np.isfinite(related["dlc"]) | (related["static_force"] == 0)).all(axis=-1)
     nan = int(((status == 0) & ~finite).sum())
     if nan:
         report.nan_where_done += nan

@@ -70,6 +70,7 @@ BAD = [
     (["executor.memory_limit=1MB"], "executor.memory_limit = '1MB'", "allowed at least"),
     (["executor.memory_limit=lots"], "executor.memory_limit = 'lots'", "a size like 4GB"),
     (["executor.worker_timeout=-1"], "executor.worker_timeout = -1.0", "> 0"),
+    (["study.metrics=maybe"], "study.metrics", "not a valid bool"),
     (["executor.n_workers=100000", "chunk_points=900"], "chunk_points = 900 with 100000 concurrent task(s)",
      "fewer executor.n_workers"),
 ]

@@ -27,7 +27,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 from gearmodels.integrate import step_nodes
 from gearmodels.settings import DIVERGENCE_BOUND, ORBIT_STEPS_PER_PERIOD, check_settings
@@ -134,6 +133,9 @@ class Flow:
             def g_at(sigma, k):
                 y_s, _, c_s = self._partial_step(y_a, Phi_a, s_a, sigma, sides)
                 return self._g(y_s, c_s[2])[k]
+
+            # imported here: scipy.optimize adds 0.7 s to the start of every process that plans a study
+            from scipy.optimize import brentq
 
             roots = np.array([brentq(g_at, 0.0, h, args=(k,), xtol=_EVENT_XTOL, rtol=_EVENT_RTOL)
                               for k in crossed])

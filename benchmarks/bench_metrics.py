@@ -1,0 +1,110 @@
+"""The state kernel's cost of the contact metrics (issue 11): sdof and friction_sdof with every
+metric on against off (target: at most 15 % slower), and off against a baseline revision
+(target: unchanged within 3 %).
+
+    python benchmarks/bench_metrics.py --base 6339581          # about 6 min at 5 repeats
+    python benchmarks/bench_metrics.py --base main --repeats 7
+
+``--base``: a git revision or source tree from before the metrics (or any other), measured with
+its default records; this tree is measured with ``metrics`` off and on. Each measurement is a
+fresh ``python`` with ``PYTHONPATH=<tree>`` and one numba thread that makes a warm-up call
+(compilation, or loading numba's cache, excluded) and times :data:`CALLS` calls of
+``integrate_lanes``, keeping the fastest. A case runs as a study does by default: 300 transient
+periods, then 100 kept periods with the records, 256 steps per period. The three sides of a case
+are interleaved in a rotating order per repeat, so a drift of the machine's speed falls on all of
+them alike, and the verdicts use the per-repeat ratios (see bench_kernel_ab.py for the table).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from contextlib import ExitStack
+from pathlib import Path
+
+from _trees import Sources  # benchmarks/, first on sys.path when the script runs
+from bench_kernel_ab import summary
+
+CALLS = 3
+STEPS, TRANSIENT, KEPT = 256, 300, 100
+#: model -> lane parameters, Omega range, lanes (about 0.5-1 s per call here)
+CASES = {
+    # seed003_sdof_frequency's light load across its impacting and non-periodic band
+    "sdof": ({"xi": 0.05, "f_h": 0.2, "f_m": 0.1, "kappa": [0.2]}, 0.85, 1.75, 512),
+    # seed 000's pair with Buckingham friction, one geometry
+    "friction_sdof": ({}, 0.5, 1.5, 256),
+}
+
+SNIPPET = r"""
+import json, sys, time
+import numpy as np
+from gearmodels import RK4Settings, integrate_lanes
+from gearmodels.models import get_model
+model_name, (params, low, high, lanes), metrics, calls = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3] == "on", int(sys.argv[4])
+steps, transient, kept = %(steps)d, %(transient)d, %(kept)d
+model = get_model(model_name)
+y0 = np.zeros(len(model.states))
+extra = {"metrics": True} if metrics else {}
+warm = {**params, "Omega": np.array([low, high])}
+integrate_lanes(model, warm, RK4Settings(steps_per_period=steps, transient_periods=1, kept_periods=1, **extra), y0)
+timed = RK4Settings(steps_per_period=steps, transient_periods=transient, kept_periods=kept, **extra)
+lanes_params = {**params, "Omega": np.linspace(low, high, lanes)}
+best = float("inf")
+for _ in range(calls):
+    start = time.perf_counter()
+    out = integrate_lanes(model, lanes_params, timed, y0)
+    best = min(best, time.perf_counter() - start)
+print(json.dumps({"seconds": best, "checksum": float(np.nansum(out.poincare))}))
+""" % {"steps": STEPS, "transient": TRANSIENT, "kept": KEPT}
+
+
+def measure(tree: Path, model: str, metrics: bool) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(tree), "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    done = subprocess.run([sys.executable, "-c", SNIPPET, model, json.dumps(CASES[model]), "on" if metrics else "off",
+                           str(CALLS)], env=env, capture_output=True, text=True)
+    if done.returncode:
+        raise RuntimeError(f"{model} in {tree} (metrics {'on' if metrics else 'off'}) failed:\n{done.stderr[-3000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--base", required=True, help="git revision or source tree (the baseline, no metrics)")
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    if args.repeats < 5:
+        parser.error("--repeats: at least 5 (issue 11)")
+    here = Path(__file__).resolve().parent.parent
+    with ExitStack() as stack:
+        base, base_name = Sources(stack).tree(args.base)
+        print(f"base {base_name}\nthis tree {here}")
+        print(f"load average at the start {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores", flush=True)
+        sides = ((base, False), (here, False), (here, True))
+        for model in CASES:
+            for tree, metrics in sides:
+                measure(tree, model, metrics)
+        times = {model: [[], [], []] for model in CASES}
+        began = time.perf_counter()
+        for repeat in range(args.repeats):
+            for model in CASES:
+                for k in range(3):
+                    side = (repeat + k) % 3
+                    tree, metrics = sides[side]
+                    times[model][side].append(measure(tree, model, metrics)["seconds"])
+            print(f"  repeat {repeat + 1}/{args.repeats} done", flush=True)
+    print(f"load average at the end {os.getloadavg()[0]:.2f}; {time.perf_counter() - began:.0f} s of measurements")
+    print(f"{STEPS} steps per period, {TRANSIENT} transient + {KEPT} kept periods, fastest of {CALLS} calls")
+    print(f"{'model':14s} {'comparison':28s} {'A s':>7s} {'B s':>7s} {'B/A':>7s} {'best':>7s} {'pairs':>7s} "
+          f"{'min-max':>11s}  verdict (on the 3 % bound; the 15 % target is read from 'pairs')")
+    for model, (base_off, off, on) in times.items():
+        for label, a, b in (("off vs base (<= 3 %)", base_off, off), ("on vs off (<= 15 %)", off, on)):
+            print(f"{model:14s} {label:28s} {summary(a, b)[0]}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

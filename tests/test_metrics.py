@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from gearmodels import RK4Settings, integrate_lanes
+from gearmodels.analysis.metrics import contact_metrics
 from gearmodels.analysis.orbits import Flow, shoot
 from gearmodels.analysis.periodicity import detect_period
 from gearmodels.models import get_model
@@ -24,9 +25,12 @@ def test_linear_limit_gives_the_exact_dynamic_load_and_no_separation():
     assert amplitude < f_m
     params = {"xi": xi, "f_m": f_m, "f_h": f_h, "Omega": omega, "kappa": [0.0], "b": b}
     settings = RK4Settings(steps_per_period=256, transient_periods=200, kept_periods=4, metrics=True)
-    records = {k: v[0] for k, v in integrate_lanes(SDOF, params, settings, np.array([b + f_m, 0.0])).records.items()}
-    dlc = np.maximum(np.abs(records["mesh_force_max"]), np.abs(records["mesh_force_min"])) / f_m
-    np.testing.assert_allclose(dlc, (f_m + swing) / f_m, atol=1e-6)
+    out = integrate_lanes(SDOF, params, settings, np.array([b + f_m, 0.0]))
+    metrics = {k: v[0, 0] for k, v in contact_metrics(SDOF, out.records, SDOF.lane_arrays(params)).items()
+               if v.ndim == 2}
+    assert metrics["dc1"] == 0.0 and metrics["tsi"] == 0
+    np.testing.assert_allclose(metrics["dlc"], (f_m + swing) / f_m, atol=1e-6)
+    records = {k: v[0] for k, v in out.records.items()}
     np.testing.assert_allclose(records["mesh_force_min"], f_m - swing, atol=1e-6)
     np.testing.assert_array_equal(records["mesh_drive_fraction"], 1.0)
     for name in ("mesh_back_fraction", "mesh_drive_onsets", "mesh_back_onsets", "mesh_drive_impact_velocity",

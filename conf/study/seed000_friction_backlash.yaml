@@ -10,6 +10,7 @@ defaults:
 study:
   name: seed000_friction_backlash
   description: seed 000 systems A/B/C (friction and time-varying backlash) over Omega in [0.5, 2.5]
+  metrics: true
   axes:
     system:
       cases:

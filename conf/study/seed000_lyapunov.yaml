@@ -9,6 +9,7 @@ defaults:
 study:
   name: seed000_lyapunov
   description: seed 000 systems B (friction) and C (no friction) near Omega = 1.0856; Lyapunov exponents
+  metrics: true
   axes:
     system:
       cases:

@@ -8,6 +8,7 @@ defaults:
 study:
   name: seed002_periodic_orbits
   description: seed 002 Table 2 on the SDOF model, brute force and continuation
+  metrics: true
   axes:
     frequency: {param: Omega, linspace: [1.44, 1.62, 721]}
   plots:

@@ -11,6 +11,7 @@ defaults:
 study:
   name: seed002_sdof_backlash
   description: SDOF gear pair, (Omega, b) plane at xi = 0.03, 0.05, 0.1; motion types and vibration intensity
+  metrics: true
   axes:
     damping:
       param: xi

@@ -11,6 +11,7 @@ defaults:
 study:
   name: seed002_sdof_basins
   description: basins of attraction over (x0, v0) at Omega = 0.7, inside the hysteresis window of the primary resonance
+  metrics: true
   axes:
     x0:
       param: initial.x

@@ -11,6 +11,7 @@ defaults:
 study:
   name: seed002_sdof_hysteresis
   description: continued sweeps up and down over the primary resonance, xi = 0.03 and 0.05
+  metrics: true
   axes:
     damping:
       param: xi

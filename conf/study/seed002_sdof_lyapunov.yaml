@@ -10,6 +10,7 @@ defaults:
 study:
   name: seed002_sdof_lyapunov
   description: SDOF gear pair, light load, xi = 0.05, Omega in [0.5, 2.5]; Lyapunov exponents and motion types
+  metrics: true
   axes:
     frequency:
       param: Omega

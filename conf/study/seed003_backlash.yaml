@@ -10,6 +10,7 @@ defaults:
 study:
   name: seed003_backlash
   description: seed 003 Figs. 8/11/12, 3-DOF model, gear backlash 0 <= B <= 2 at Omega = 0.6
+  metrics: true
   axes:
     load_case:
       cases:

@@ -9,6 +9,7 @@ defaults:
 study:
   name: seed003_backlash_zoom
   description: seed 003 Figs. 9/10, 3-DOF model, light load, xi = 0.03, 0.05 <= B <= 0.65 at Omega = 0.6
+  metrics: true
   axes:
     load_case:
       cases:

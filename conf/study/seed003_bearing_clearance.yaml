@@ -9,6 +9,7 @@ defaults:
 study:
   name: seed003_bearing_clearance
   description: seed 003 Figs. 13-16, 3-DOF model, bearing clearance 0 <= Bi <= 1 at Omega = 0.6
+  metrics: true
   axes:
     load_case:
       cases:

@@ -10,6 +10,7 @@ defaults:
 study:
   name: seed003_frequency_damping
   description: seed 003 Figs. 2/5, 3-DOF model; light (Delta = 0.5) and heavy (Delta = 2) load, xi = 0.03 ... 0.09
+  metrics: true
   axes:
     load_case:
       cases:

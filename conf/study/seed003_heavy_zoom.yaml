@@ -8,6 +8,7 @@ defaults:
 study:
   name: seed003_heavy_zoom
   description: seed 003 Figs. 6/7, 3-DOF model, heavy load, xi = 0.03, 0.64 <= Omega <= 0.95
+  metrics: true
   axes:
     load_case:
       cases:

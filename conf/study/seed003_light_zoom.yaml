@@ -8,6 +8,7 @@ defaults:
 study:
   name: seed003_light_zoom
   description: seed 003 Figs. 3/4, 3-DOF model, light load, xi = 0.03, 0.44 <= Omega <= 0.70
+  metrics: true
   axes:
     load_case:
       cases:

@@ -9,6 +9,7 @@ defaults:
 study:
   name: seed003_sdof_frequency
   description: seed 003 Figs. 2/5 grid on the SDOF model; light (Delta = 0.5) and heavy (Delta = 2) load
+  metrics: true
   axes:
     load_case:
       cases:

@@ -1,6 +1,6 @@
 """Every table a study writes, each as ``<stem>.csv`` and ``<stem>.md`` with the same rows: the
-listed points, the motion summary, the basins of attraction, and the continuation's coexisting
-orbits and bifurcations.
+listed points, the motion summary, the contact metrics' summary, the basins of attraction, and
+the continuation's coexisting orbits and bifurcations.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from gearmodels.analysis.continuation import coexistence_windows
 from pipeline.config import ContinuationConfig, PlotConfig
 from pipeline.outputs import write_text
 from pipeline.plan import StudyPlan
-from pipeline.views import MotionCategories, frequency_axis, grid_panels
+from pipeline.views import TSI_LABELS, MotionCategories, frequency_axis, grid_panels, metric_contacts
 
 
 def write_table(out: Path, stem: str, header: list[str], rows: list[list]) -> list[Path]:
@@ -42,10 +42,26 @@ def _motion_name(ds: xr.Dataset, selection: dict) -> str:
     return f"period-{period}" if motion == PERIODIC else MOTION_CODES[motion].replace("_", " ")
 
 
+#: the points table's contact metrics: (store variable, column), the column prefixed by the contact's
+#: name for every contact but the gear mesh
+_POINT_METRICS = (("dlc", "dlc"), ("dc1", "dc1"), ("tsi", "tsi"), ("drive_onsets", "drive onsets/period"),
+                  ("back_onsets", "back onsets/period"), ("drive_impact_velocity", "drive impact velocity"),
+                  ("back_impact_velocity", "back impact velocity"))
+
+
+def _contact_column(contacts: list[str], contact: str, column: str) -> str:
+    return column if contact == contacts[0] else f"{contact} {column}"
+
+
+def _tsi_name(code: int) -> str:
+    return TSI_LABELS.get(code, "not computed")
+
+
 def points_table(ds: xr.Dataset, plan: StudyPlan, out: Path) -> list[Path]:
     """points.csv / points.md: at every ``study.plots.table_points`` entry the axis values, the motion
-    type, the Lyapunov exponents (per unit tau and per forcing period), the 0-1 test's K and the
-    extremes of x over the kept periods, from whatever of these the store holds."""
+    type, the Lyapunov exponents (per unit tau and per forcing period), the 0-1 test's K, the
+    extremes of x over the kept periods and the contact metrics (TSI by its class's name), from
+    whatever of these the store holds."""
     if not plan.table_points:
         return []
     varying = [a for a in plan.grid.axes if len(a) > 1]
@@ -53,6 +69,8 @@ def points_table(ds: xr.Dataset, plan: StudyPlan, out: Path) -> list[Path]:
     header = [a.name for a in varying] + ["motion"]
     header += [f"lambda_{i + 1} (1/tau)" for i in range(n_exp)] + [f"lambda_{i + 1} (1/period)" for i in range(n_exp)]
     header += ["K (0-1 test)"] * ("zero_one_K" in ds) + ["x_max", "x_min"]
+    contacts = metric_contacts(ds)
+    header += [_contact_column(contacts, c, column) for c in contacts for _, column in _POINT_METRICS]
     rows = []
     for index in plan.table_points:
         selection = dict(zip(plan.grid.dims, index))
@@ -62,6 +80,9 @@ def points_table(ds: xr.Dataset, plan: StudyPlan, out: Path) -> list[Path]:
         if "zero_one_K" in ds:
             row.append(float(ds["zero_one_K"].isel(selection).values))
         row += [float(ds["x_max"].isel(selection).max().values), float(ds["x_min"].isel(selection).min().values)]
+        for contact in contacts:
+            at = ds[[name for name, _ in _POINT_METRICS]].isel(selection).sel(contact=contact)
+            row += [_tsi_name(int(at[name])) if name == "tsi" else float(at[name]) for name, _ in _POINT_METRICS]
         rows.append(row)
     return write_table(out, "points", header, rows)
 
@@ -81,11 +102,49 @@ def motion_summary(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path
     header = list(dims) + [f"share {categories.labels[c]}" for c in present] + [f"chaotic {faxis.name} range"]
     rows = []
     for index, codes in zip(panels, per_panel):
-        chaotic = freq[codes == chaotic_code]
-        span = f"{chaotic.min():.4g}-{chaotic.max():.4g}" if chaotic.size else "none"
         rows.append([ds[d].values[i] for d, i in zip(dims, index)]
-                    + [float((codes == c).mean()) for c in present] + [span])
+                    + [float((codes == c).mean()) for c in present] + [_span(freq[codes == chaotic_code])])
     return write_table(out, "motion_summary", header, rows)
+
+
+def _span(values: np.ndarray) -> str:
+    """The min-max range of ``values`` (a swept axis's values where something occurs), or "none"."""
+    return f"{values.min():.4g}-{values.max():.4g}" if values.size else "none"
+
+
+def _extremes(values: np.ndarray) -> list[float]:
+    finite = values[np.isfinite(values)]
+    return [float(finite.min()), float(finite.max())] if finite.size else [np.nan, np.nan]
+
+
+def metrics_summary(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path) -> list[Path]:
+    """metrics.csv / .md: per combination of the axes other than the bifurcation axis and per contact,
+    the DLC and DC1 ranges, the tooth-surface-impact classes present and, for every class, its
+    share of the points and the range of the bifurcation axis where it occurs (NaN ranges: every
+    point diverged)."""
+    faxis = frequency_axis(plan, plots)
+    contacts = metric_contacts(ds)
+    if not contacts or faxis is None:
+        return []
+    dims, panels = grid_panels(ds, plan, (faxis.name,))
+    metrics = ds[["dlc", "dc1", "tsi"]].load()
+    freq = ds[faxis.name].values.astype(float)
+    classes = sorted(TSI_LABELS)
+    header = list(dims) + ["contact", "DLC min", "DLC max", "DC1 min", "DC1 max", "TSI classes"]
+    header += [f"share {TSI_LABELS[c]}" for c in classes] + [f"{faxis.name} range {TSI_LABELS[c]}" for c in classes]
+    rows = []
+    for index in panels:
+        for contact in contacts:
+            at = metrics.isel(dict(zip(dims, index))).sel(contact=contact).transpose(faxis.name, ...)
+            dlc, dc1, tsi = at["dlc"].values, at["dc1"].values, at["tsi"].values
+            # with other axes left in the panel (none but pooled initial states, as in the bifurcation
+            # diagram), a class occurs at a swept value if any of them has it
+            tsi = tsi.reshape(freq.size, -1)
+            rows.append([ds[d].values[i] for d, i in zip(dims, index)] + [contact] + _extremes(dlc) + _extremes(dc1)
+                        + [", ".join(TSI_LABELS[c] for c in classes if (tsi == c).any()) or "none"]
+                        + [float((tsi == c).mean()) for c in classes]
+                        + [_span(freq[(tsi == c).any(axis=1)]) for c in classes])
+    return write_table(out, "metrics", header, rows)
 
 
 def basins_table(ds: xr.Dataset, plan: StudyPlan, dims: tuple[str, ...], found: list, out: Path) -> list[Path]:

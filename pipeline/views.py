@@ -1,6 +1,7 @@
 """What the figures and the tables show of a store, without drawing it: the bifurcation axis, the
-panels (combinations of the other axes), the motion category of every point and the attractors
-of a basin panel. Kept apart from ``pipeline.figures`` so that the tables need no matplotlib.
+panels (combinations of the other axes), the motion category of every point, the attractors
+of a basin panel and the contact metrics' names. Kept apart from ``pipeline.figures`` so that the
+tables need no matplotlib.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import xarray as xr
 from gearmodels.analysis.basins import identify_attractors
 from gearmodels.analysis.classify import (CHAOTIC, DIVERGED, LONG_PERIODIC, NOT_COMPUTED, QUASI_PERIODIC,
                                           UNRESOLVED)
+from gearmodels.analysis.metrics import TSI_CODES
 from gearmodels.analysis.periodicity import DIVERGED as DIVERGED_PERIOD
 from pipeline.config import PlotConfig
 from pipeline.plan import StudyPlan
@@ -81,3 +83,13 @@ def panel_attractors(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, selecti
         sub["period"].values.reshape(n_points), sub["x_max"].values.reshape(n_points, -1),
         sub["x_min"].values.reshape(n_points, -1), plots.basin_tolerance)
     return labels.reshape(shape), attractors
+
+
+#: the tooth-surface-impact classes' names, by code (``tsi`` in the store)
+TSI_LABELS = {code: name.replace("_", " ").replace(" side", "-side") for code, name in TSI_CODES.items()}
+
+
+def metric_contacts(ds: xr.Dataset) -> list[str]:
+    """The contacts whose metrics the store holds (``study.metrics``), the gear mesh first (models
+    declare it first); empty without metrics."""
+    return [str(c) for c in ds["contact"].values] if "tsi" in ds else []

@@ -1,7 +1,8 @@
 """Bifurcation diagrams, streamed so that their cost does not grow with the store: 2-D histograms
 of the Poincare samples (or local maxima) over (frequency bin, value bin), accumulated one stored
 chunk at a time along the frequency axis and drawn as one raster image per panel, coloured by the
-motion type of each frequency bin when the store has one."""
+motion type of each frequency bin when the store has one; with contact metrics in the store, each
+panel has the DLC and DC1 panels under it (pipeline.figures.metrics)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ import xarray as xr
 from matplotlib.colors import ListedColormap
 
 from pipeline.config import PlotConfig
+from pipeline.figures.metrics import MetricArrays, metric_panels
 from pipeline.figures.panels import (TITLE_Y, MotionColours, axis_label, frequency_edges, grid_shape, panel_title,
                                      save, share_x, uniform)
 from pipeline.plan import StudyPlan
@@ -48,24 +50,37 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
     freq = ds[faxis.name].values.astype(float)
     edges_f = frequency_edges(freq, plots.max_frequency_bins)
     rows, cols = grid_shape(len(panels), ds.sizes[dims[0]] if len(dims) > 1 else 1)
-    fig, axes = plt.subplots(rows, cols, figsize=(max(4.2 * cols, 6.0), 3.2 * rows + 0.4), squeeze=False)
+    metrics = MetricArrays(ds)
+    # per panel: the diagram, then (with metrics) its DLC and DC1 panels on the same frequency axis
+    stack = 3 if metrics.contacts else 1
+    fig, axes = plt.subplots(stack * rows, cols, figsize=(max(4.2 * cols, 6.0), (3.2 + 2.2 * (stack > 1)) * rows + 0.4),
+                             squeeze=False, gridspec_kw={"height_ratios": [3, 1.1, 1.1][:stack] * rows})
     f_bin = np.clip(np.searchsorted(edges_f, freq, side="right") - 1, 0, edges_f.size - 2)
     colours = MotionColours(ds, plan.solver.max_period)
     shown = set()
-    for ax, index in zip(axes.flat, panels):
-        shown |= bifurcation_panel(ax, x.isel(dict(zip(dims, index))).transpose(faxis.name, "sample"), faxis.name,
-                                   edges_f, f_bin, plots.x_bins, colours, dict(zip(dims, index)), pooled)
+    for i, index in enumerate(panels):
+        ax = axes[stack * (i // cols), i % cols]
+        selection = dict(zip(dims, index))
+        shown |= bifurcation_panel(ax, x.isel(selection).transpose(faxis.name, "sample"), faxis.name,
+                                   edges_f, f_bin, plots.x_bins, colours, selection, pooled)
         ax.set_title(panel_title(ds, dims, index, plan), fontsize=8, y=TITLE_Y)
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
-    for ax in axes.flat[len(panels):]:
-        ax.set_visible(False)
+        if metrics.contacts:
+            metric_panels(axes[stack * (i // cols) + 1, i % cols], axes[stack * (i // cols) + 2, i % cols], metrics,
+                          selection, faxis.name, freq, pooled, legend=i == 0)
+    for j in range(len(panels), rows * cols):
+        for k in range(stack):
+            axes[stack * (j // cols) + k, j % cols].set_visible(False)
     share_x(axes, edges_f)
     for ax in axes[-1]:
         ax.set_xlabel(axis_label(plan, faxis), fontsize=8)
     colours.legend(fig, shown)
     title = (f"{plan.study}: bifurcation diagrams ({what}, {ds.sizes['cycle']} periods per point"
-             + (", coloured by motion type)" if colours.classified else ")"))
+             + (", coloured by motion type)" if colours.classified else ")")
+             + (f"; under each, the {metrics.contacts[0]}'s dynamic load coefficient DLC and the disengagement "
+                "duty cycle DC1" + (" of every contact" if len(metrics.contacts) > 1 else "")
+                if metrics.contacts else ""))
     # about 11 characters per inch at this size: a one-panel figure breaks the title
     fig.suptitle(textwrap.fill(title, width=int(11 * fig.get_figwidth())), fontsize=10)
     fig.tight_layout(rect=(0, 0.12 / rows if shown else 0, 1, 1))

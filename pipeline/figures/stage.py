@@ -18,11 +18,12 @@ from pipeline.figures.basins import basins_outputs
 from pipeline.figures.bifurcation import bifurcation_figure
 from pipeline.figures.lyapunov import lyapunov_figure
 from pipeline.figures.maps import intensity_map_figure, period_map_figure
+from pipeline.figures.metrics import tsi_map_figure
 from pipeline.figures.series import cycle_curves_figure, poincare_maps_figure, series_figure
 from pipeline.outputs import record_figures
 from pipeline.plan import StudyPlan
 from pipeline.store import done_mask
-from pipeline.tables import motion_summary, points_table
+from pipeline.tables import metrics_summary, motion_summary, points_table
 
 
 #: what make_figures writes, in this order, each called as (store dataset, plan, plot config, figures
@@ -30,6 +31,7 @@ from pipeline.tables import motion_summary, points_table
 _OUTPUTS = {
     "bifurcation_figure": lambda ds, plan, plots, out: bifurcation_figure(ds, plan, plots, out),
     "period_map_figure": lambda ds, plan, plots, out: period_map_figure(ds, plan, plots, out),
+    "tsi_map_figure": lambda ds, plan, plots, out: tsi_map_figure(ds, plan, plots, out),
     "series_figure": lambda ds, plan, plots, out: series_figure(ds, plan, out),
     "poincare_maps_figure": lambda ds, plan, plots, out: poincare_maps_figure(ds, plan, out),
     "cycle_curves_figure": lambda ds, plan, plots, out: cycle_curves_figure(plan, out),
@@ -37,6 +39,7 @@ _OUTPUTS = {
     "intensity_map_figure": lambda ds, plan, plots, out: intensity_map_figure(ds, plan, plots, out),
     "points_table": lambda ds, plan, plots, out: points_table(ds, plan, out),
     "motion_summary": lambda ds, plan, plots, out: motion_summary(ds, plan, plots, out),
+    "metrics_summary": lambda ds, plan, plots, out: metrics_summary(ds, plan, plots, out),
     "basins_outputs": lambda ds, plan, plots, out: basins_outputs(ds, plan, plots, out),
 }
 #: the outputs that read every Poincare sample, largest first: started first when drawn in parallel

@@ -28,7 +28,7 @@ SDOF = ["study=seed002_sdof_backlash", "study.axes.damping.values=[0.05]",
 MULTI = ["study=seed003_backlash", "study.axes.damping.values=[0.03]", "study.axes.backlash.linspace=[0.0,2.0,5]",
          "study.series=[]", "study.plots.poincare_points=[]",
          "study.plots.table_points=[{load_case:light,damping:0.03,backlash:0.5}]", "solver.steps_per_period=64",
-         "solver.transient_periods=50", "solver.kept_periods=8", "chunk_points=5", "progress=false",
+         "solver.transient_periods=50", "solver.kept_periods=64", "chunk_points=5", "progress=false",
          "executor.n_workers=1", "executor.dashboard_address=null"]
 
 
@@ -115,11 +115,12 @@ def test_the_bearings_metrics_are_listed_after_the_mesh(multi):
     row = read_csv(out / "points.csv")[0]
     at = ds.sel(load_case="light").sel(damping=0.03, backlash=0.5, method="nearest")
     for contact in ("bearing_1", "bearing_2"):
-        assert float(row[f"{contact} dc1"]) == pytest.approx(float(at.dc1.sel(contact=contact)), abs=1e-12)
+        # the tables print 6 significant digits
+        assert float(row[f"{contact} dc1"]) == pytest.approx(float(at.dc1.sel(contact=contact)), rel=1e-5, abs=1e-12)
         assert row[f"{contact} tsi"] == TSI_LABELS[int(at.tsi.sel(contact=contact))]
-    assert float(row["dlc"]) == pytest.approx(float(at.dlc.sel(contact="mesh")))
+    assert float(row["dlc"]) == pytest.approx(float(at.dlc.sel(contact="mesh")), rel=1e-5)
     rows = read_csv(out / "metrics.csv")
     assert [(r["load_case"], r["contact"]) for r in rows] == [
         (case, contact) for case in ("light", "heavy") for contact in ("mesh", "bearing_1", "bearing_2")]
     heavy_mesh = ds.sel(load_case="heavy", damping=0.03, contact="mesh")
-    assert float(rows[3]["DC1 max"]) == pytest.approx(float(heavy_mesh.dc1.max()), abs=1e-12)
+    assert float(rows[3]["DC1 max"]) == pytest.approx(float(heavy_mesh.dc1.max()), rel=1e-5, abs=1e-12)

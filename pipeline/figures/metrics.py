@@ -46,21 +46,31 @@ def metric_panels(dlc_ax, dc1_ax, metrics: MetricArrays, selection: dict, fdim: 
         one = values.isel(selection).sel(contact=contact).transpose(fdim, *pooled).values
         return one.reshape(freq.size, -1)[order]
 
-    dlc_ax.plot(freq[order], lines(metrics.dlc, mesh), color="black", lw=0.6)
+    dlc = lines(metrics.dlc, mesh)
+    dlc_ax.plot(freq[order], dlc, color="black", lw=0.6)
+    if np.isfinite(dlc).any():
+        # a span of at least a tenth of the DLC: a constant load (teeth always in mesh) is drawn flat,
+        # not as its rounding noise magnified
+        lo, hi = np.nanmin(dlc), np.nanmax(dlc)
+        pad = max(0.05 * (hi - lo), 0.05 * abs(hi), 1e-12)
+        dlc_ax.set_ylim(lo - pad, hi + pad)
+    dlc_ax.ticklabel_format(axis="y", useOffset=False)
     dlc_ax.set_ylabel("DLC", fontsize=8)
     dc1_ax.plot(freq[order], lines(metrics.dc1, mesh), color="black", lw=0.6, label=mesh)
     for contact, colour in zip(others, _OTHER_CONTACTS):
         dc1_ax.plot(freq[order], lines(metrics.dc1, contact), color=colour, lw=0.6, ls="--", label=contact)
     dc1_ax.set_ylim(-0.05, 1.05)
+    dc1_ax.set_yticks([0.0, 0.5, 1.0])
     dc1_ax.set_ylabel("DC1", fontsize=8)
     if legend and others:
         # one pooled line per contact is enough to name it
         handles, labels = dc1_ax.get_legend_handles_labels()
         named = dict(zip(labels, handles))
         dc1_ax.legend(named.values(), named.keys(), fontsize=6, frameon=False, loc="best")
+    # few ticks on the small panels: each costs layout and drawing time, in every panel
+    dlc_ax.locator_params(axis="y", nbins=3)
     for ax in (dlc_ax, dc1_ax):
         ax.tick_params(labelsize=7)
-        ax.locator_params(axis="y", nbins=3)
 
 
 def tsi_map_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path) -> Path | None:

@@ -175,7 +175,8 @@ def test_metrics_for_a_model_without_contacts_are_refused_before_any_work(tmp_pa
 
 def test_the_byte_estimates_count_the_metrics(store, tmp_path):
     on = make_plan(make_config(tmp_path, *STUDY))
-    off = make_plan(make_config(tmp_path, *[o for o in STUDY if o != "study.metrics=true"]))
+    # the shipped study has the metrics on: turned off explicitly
+    off = make_plan(make_config(tmp_path, *[o for o in STUDY if o != "study.metrics=true"], "study.metrics=false"))
     ds = xr.open_zarr(store)
     # every metric counted at 8 bytes a value (tsi is int8): the estimates are upper bounds
     assert on.estimated_store_bytes() - off.estimated_store_bytes() == 8 * sum(ds[n].size for n in METRIC_VARIABLES)

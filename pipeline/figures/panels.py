@@ -63,9 +63,6 @@ def share_x(axes: np.ndarray, edges_f: np.ndarray) -> None:
         ax.set_xlim(edges_f[0], edges_f[-1])
     for ax in axes[:-1].flat:
         ax.tick_params(labelbottom=False)
-        # without its tick labels the axis adds nothing to tight_layout's margins, but finding that
-        # out places all its ticks, twice: most of the layout time of a grid with stacked panels
-        ax.xaxis.set_in_layout(False)
 
 
 def frequency_edges(freq: np.ndarray, max_bins: int | None = None) -> np.ndarray:

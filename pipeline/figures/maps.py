@@ -23,19 +23,8 @@ def period_map_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: P
     xa, ya = axes_pair
     dims, panels = grid_panels(ds, plan, (xa.name, ya.name))
     colours = MotionColours(ds, plan.solver.max_period)
-    rows, cols = grid_shape(len(panels), ds.sizes[dims[0]] if len(dims) > 1 else 1)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.8 * cols, 3.4 * rows), squeeze=False, layout="constrained")
-    mesh = None
-    for ax, index in zip(axes.flat, panels):
-        codes = colours.codes(dict(zip(dims, index)), (ya.name, xa.name))
-        mesh = categorical_map(ax, ds[xa.name].values, ds[ya.name].values, np.ma.masked_less(codes, 0),
-                               colours.cmap, colours.norm)
-        ax.set_title(panel_title(ds, dims, index, plan), fontsize=8)
-        ax.set_xlabel(axis_label(plan, xa), fontsize=8)
-        ax.set_ylabel(axis_label(plan, ya), fontsize=8)
-        ax.tick_params(labelsize=7)
-    for ax in axes.flat[len(panels):]:
-        ax.set_visible(False)
+    fig, axes, mesh = categorical_panels(ds, plan, dims, panels, (xa, ya), colours.cmap, colours.norm,
+                                         lambda index: colours.codes(dict(zip(dims, index)), (ya.name, xa.name)))
     bar = fig.colorbar(mesh, ax=axes, ticks=range(len(colours.labels)), shrink=0.9)
     bar.ax.set_yticklabels(colours.labels, fontsize=6)
     bar.set_label("motion type" if colours.classified else "period (forcing periods)", fontsize=8)
@@ -74,6 +63,27 @@ def intensity_map_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out
     bar.ax.set_yticklabels([f"max x_max <= {threshold:g}", f"max x_max > {threshold:g}"], fontsize=7)
     fig.suptitle(f"{plan.study}: vibration intensity above x* = {threshold:g}", fontsize=10)
     return save(fig, out / "intensity_map.png", dpi=150, tight=False)
+
+
+def categorical_panels(ds: xr.Dataset, plan: StudyPlan, dims: tuple, panels: list, axes_pair: tuple, cmap, norm,
+                       codes_of):
+    """A figure of categorical maps over ``axes_pair`` (x, y), one panel per combination of the
+    other axes' ``panels``: ``codes_of(index)`` is a panel's codes over (y, x), negative ones left
+    blank. Returns the figure, its axes and the last panel's mesh (for a colour bar)."""
+    xa, ya = axes_pair
+    rows, cols = grid_shape(len(panels), ds.sizes[dims[0]] if len(dims) > 1 else 1)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.8 * cols, 3.4 * rows), squeeze=False, layout="constrained")
+    mesh = None
+    for ax, index in zip(axes.flat, panels):
+        mesh = categorical_map(ax, ds[xa.name].values, ds[ya.name].values, np.ma.masked_less(codes_of(index), 0),
+                               cmap, norm)
+        ax.set_title(panel_title(ds, dims, index, plan), fontsize=8)
+        ax.set_xlabel(axis_label(plan, xa), fontsize=8)
+        ax.set_ylabel(axis_label(plan, ya), fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in axes.flat[len(panels):]:
+        ax.set_visible(False)
+    return fig, axes, mesh
 
 
 def map_axes(plan: StudyPlan, plots: PlotConfig):

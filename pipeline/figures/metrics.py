@@ -6,15 +6,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.patches import Patch
 
 from pipeline.config import PlotConfig
-from pipeline.figures.maps import map_axes
-from pipeline.figures.panels import axis_label, categorical_map, grid_shape, panel_title, save
+from pipeline.figures.maps import categorical_panels, map_axes
+from pipeline.figures.panels import save
 from pipeline.plan import StudyPlan
 from pipeline.views import TSI_LABELS, grid_panels, metric_contacts
 
@@ -86,17 +85,8 @@ def tsi_map_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path
     cmap = ListedColormap([TSI_COLOURS[c] for c in codes])
     norm = BoundaryNorm(np.arange(-0.5, len(codes)), cmap.N)
     tsi = ds["tsi"].sel(contact=contacts[0]).load()
-    rows, cols = grid_shape(len(panels), ds.sizes[dims[0]] if len(dims) > 1 else 1)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.8 * cols, 3.4 * rows), squeeze=False, layout="constrained")
-    for ax, index in zip(axes.flat, panels):
-        values = tsi.isel(dict(zip(dims, index))).transpose(ya.name, xa.name).values
-        categorical_map(ax, ds[xa.name].values, ds[ya.name].values, np.ma.masked_less(values, 0), cmap, norm)
-        ax.set_title(panel_title(ds, dims, index, plan), fontsize=8)
-        ax.set_xlabel(axis_label(plan, xa), fontsize=8)
-        ax.set_ylabel(axis_label(plan, ya), fontsize=8)
-        ax.tick_params(labelsize=7)
-    for ax in axes.flat[len(panels):]:
-        ax.set_visible(False)
+    fig, _, _ = categorical_panels(ds, plan, dims, panels, (xa, ya), cmap, norm,
+                                   lambda index: tsi.isel(dict(zip(dims, index))).transpose(ya.name, xa.name).values)
     fig.legend(handles=[Patch(color=TSI_COLOURS[c], label=f"TSI = {c}: {TSI_LABELS[c]}") for c in codes],
                loc="outside lower center", ncol=len(codes), fontsize=7, frameon=False)
     fig.suptitle(f"{plan.study}: tooth-surface-impact class (TSI) of the {contacts[0]}", fontsize=10)

@@ -78,7 +78,7 @@ class _Subject:
         elif not self.rated:
             return [f"{q} = _quantity(y{end}, par, c{2 * end}, {self.row})"]
         else:
-            return [f"{q}, {d} = _subject(y{end}, par, c0, c1, c2, {float(end)}, step, {self.subject}, True)"]
+            return [f"{q}, {d} = _subject(y{end}, par, c0, c1, c2, {float(end)}, step, {self.subject})"]
         return [f"{q} = {value}"] + ([f"{d} = {rate}"] if with_rate else [])
 
 

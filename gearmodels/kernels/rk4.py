@@ -191,6 +191,6 @@ def _evaluated_step(ybuf, Pt, tvt, m, lane, step, subject):
     """An evaluated subject and its rate at both ends of step ``m`` of one lane: ``q0, d0, q1, d1``."""
     par = _load_constants(Pt, lane)
     start, mid, end = _load_tables(tvt, m, 0, lane), _load_tables(tvt, m, 1, lane), _load_tables(tvt, m, 2, lane)
-    q0, d0 = _subject(_load_state(ybuf, m, lane), par, start, mid, end, 0.0, step, subject, True)
-    q1, d1 = _subject(_load_state(ybuf, m + 1, lane), par, start, mid, end, 1.0, step, subject, True)
+    q0, d0 = _subject(_load_state(ybuf, m, lane), par, start, mid, end, 0.0, step, subject)
+    q1, d1 = _subject(_load_state(ybuf, m + 1, lane), par, start, mid, end, 1.0, step, subject)
     return q0, d0, q1, d1

@@ -142,24 +142,21 @@ def finite_difference_jacobian(n_state: int) -> str:
 
 
 def record_subjects(n_state: int, n_quantities: int) -> str:
-    """``_subject(y, p, start, mid, end, s, h, j, rated)``: the value and rate of an evaluated record
+    """``_subject(y, p, start, mid, end, s, h, j)``: the value and rate of an evaluated record
     subject ``j`` (a state, then the model's ``quantities``) at the start (``s = 0``) or end
     (``s = 1``) of a step of length ``h`` with the tables ``start, mid, end`` at its three stages.
     (Positions and clearance gaps the kernel reads from its step buffer instead.)
 
-    A state's rate is its ``rhs`` component. A quantity's rate (only when ``rated``; 0 otherwise) is
-    a central difference along the flow, ``(q(y + dt f, c(tau + dt)) - q(y - dt f, c(tau - dt))) /
-    (2 dt)`` with ``dt = _FD_STEP`` and the tables on the quadratic through their stage values (exact
+    A state's rate is its ``rhs`` component, a quantity's a central difference along the flow,
+    ``(q(y + dt f, c(tau + dt)) - q(y - dt f, c(tau - dt))) / (2 dt)`` with ``dt = _FD_STEP`` and the tables on the quadratic through their stage values (exact
     for piecewise-constant waves). ``rhs`` is inlined once: its cost, in code size and compile time,
     grows with every call site.
     """
     # _quantity(y, p, c, k): quantity row k as selects (an index into the tuple would go through memory)
     picks = "".join(f"\n    value = q[{k}] if k == {k} else value" for k in range(1, n_quantities))
     lines = ["@_inline", "def _quantity(y, p, c, k):", "    q = quantities(y, p, c)", f"    value = q[0]{picks}",
-             "    return value", "", "", "@_inline", "def _subject(y, p, start, mid, end, s, h, j, rated):",
+             "    return value", "", "", "@_inline", "def _subject(y, p, start, mid, end, s, h, j):",
              "    c = start if s == 0.0 else end"]
-    if n_quantities:
-        lines.append(f"    if j >= {n_state} and not rated:\n        return quantities(y, p, c)[j - {n_state}], 0.0")
     lines += ["    f = rhs(y, p, c)", f"    if j < {n_state}:\n        return y[j], f[j]"]
     if n_quantities:
         lines += ["    shift = _FD_STEP / h if h > 0.0 else 0.0",

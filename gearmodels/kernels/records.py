@@ -2,14 +2,16 @@
 
 Every record of a plan (:meth:`gearmodels.models.base.Model.record_plan`) is accumulated in one lane
 loop per step: each subject's values (and, where a reduction needs them at every node, its rates)
-at the step's two ends, then every reduction's update, branch-free, into accumulators that are
-fresh local arrays. Generated, the loop holds exactly the plan's work: a runtime plan (a loop over
+at the step's two ends, then every reduction's update, branch-free, into the rows of one local
+accumulator table. Generated, the loop holds exactly the plan's work: a runtime plan (a loop over
 subjects, each with its own pass and its flags tested per lane) cost 3-10 ns per lane-step and
 subject, mostly because the vectoriser gave up on it, against 2 ns for a whole RK4 step of sdof.
 
-Steps where some lane's subject or rate changes sign get a scalar pass that refines them: the
-cubic Hermite extremum where the rate turns, the Hermite root where the subject crosses zero (its
-fraction of the step, and the rate there for ``onset_rate``). A model quantity's rate costs a
+Each subject keeps a mask of the lanes whose subject or rate changes sign on the step; a scalar
+pass over those lanes only refines them: the cubic Hermite extremum where the rate turns, the
+Hermite root where the subject crosses zero (its fraction of the step, and the rate there for
+``onset_rate``). (A test of every lane's flags instead cost sdof's default records 2.3 ns per
+lane-step, more than the step itself: the branches mispredicted.) A model quantity's rate costs a
 right-hand side and two more evaluations of the quantity, so unless an integral or local maxima
 need it at every node it is taken only on those refined steps, and its extremes are refined on the
 three steps around the step of each node extreme of the period.
@@ -58,6 +60,10 @@ class _Subject:
     def name(self, what: str) -> str:
         return f"s{self.g}_{what}"
 
+    def acc(self, what: str) -> str:
+        """This lane's accumulator ``what`` (a row of the pass's table ``acc``)."""
+        return f"acc[{self.rows[what]}, lane]"
+
     def values(self, end: int, with_rate: bool, prefix: str) -> list[str]:
         """Lines that set ``{prefix}q{end}`` and, ``with_rate``, ``{prefix}d{end}``: the subject at the
         start (0) or end (1) of step ``m`` of lane ``lane`` (the vector pass's per-lane tuples
@@ -76,106 +82,124 @@ class _Subject:
                 slope = f"(4.0 * {b} - 3.0 * {a} - {c})" if end == 0 else f"({a} - 4.0 * {b} + 3.0 * {c})"
                 rate += f" - {slope} * per_step[m, lane]"
         elif not self.rated:
-            return [f"{q} = _quantity(y{end}, par, c{2 * end}, {self.row})"]
+            # the model's quantities evaluated once per lane and step end, for all its subjects
+            return [f"{q} = quantities{end}[{self.row}]"]
         else:
             return [f"{q}, {d} = _subject(y{end}, par, c0, c1, c2, {float(end)}, step, {self.subject})"]
         return [f"{q} = {value}"] + ([f"{d} = {rate}"] if with_rate else [])
 
 
-def _accumulators(s: _Subject) -> list[str]:
-    lines = []
+def _accumulators(s: _Subject) -> list[tuple[str, str]]:
+    """The subject's per-lane accumulators and their initial values: rows of the pass's one
+    accumulator table (``acc``), so that the lane loop writes one array: with a separate array
+    each, the runtime alias checks between them stopped LLVM from vectorising it."""
+    rows = []
     if s.extremes:
-        lines += [f"{s.name('hi')} = np.full(_TILE, -np.inf)", f"{s.name('lo')} = np.full(_TILE, np.inf)"]
+        rows += [("hi", "-np.inf"), ("lo", "np.inf")]
         if not s.turning:
-            # the step of each node extreme, as a float: an integer select per lane keeps the
-            # lane loop from vectorising (measured 5 ns per lane-step)
-            lines += [f"{s.name('hi_at')} = np.zeros(_TILE)", f"{s.name('lo_at')} = np.zeros(_TILE)"]
-    if s.peaks:
-        lines.append(f"{s.name('found')} = np.zeros(_TILE, dtype=np.int64)")
+            # the step of each node extreme, as a float (an integer select per lane keeps the lane
+            # loop from vectorising)
+            rows += [("hi_at", "0.0"), ("lo_at", "0.0")]
     if s.crossings:
-        lines += [f"{s.name(what)} = np.zeros(_TILE)" for what in ("positive", "onsets", "onset_rate", "changes")]
+        rows += [(what, "0.0") for what in ("positive", "onsets", "onset_rate", "changes")]
+
     if s.integral:
-        lines.append(f"{s.name('area')} = np.zeros(_TILE)")
-    return lines
+        rows.append(("area", "0.0"))
+    return rows
 
 
 def _vector_updates(s: _Subject) -> list[str]:
-    """The lane loop's branch-free updates of the subject's accumulators, and its count of lanes
-    to refine."""
+    """The lane loop's branch-free updates of the subject's accumulators, and of its mask of the
+    lanes to refine on this step."""
     q0, q1, d0, d1 = (s.name(v) for v in ("q0", "q1", "d0", "d1"))
     lines = []
     if s.extremes:
-        hi, lo = s.name("hi"), s.name("lo")
+        # both ends of every step: an evaluated subject jumps where a table does (a rectangular
+        # stiffness at its switch), and the step's two ends are the values either side
+        hi, lo = s.acc("hi"), s.acc("lo")
         if not s.turning:
-            lines += [f"{s.name('hi_at')}[lane] += (step_index - {s.name('hi_at')}[lane]) * (max({q0}, {q1}) > {hi}[lane])",
-                      f"{s.name('lo_at')}[lane] += (step_index - {s.name('lo_at')}[lane]) * (min({q0}, {q1}) < {lo}[lane])"]
-        lines += [f"{hi}[lane] = max({hi}[lane], max({q0}, {q1}))", f"{lo}[lane] = min({lo}[lane], min({q0}, {q1}))"]
+            lines += [f"{s.acc('hi_at')} = step_index if max({q0}, {q1}) > {hi} else {s.acc('hi_at')}",
+                      f"{s.acc('lo_at')} = step_index if min({q0}, {q1}) < {lo} else {s.acc('lo_at')}"]
+        lines += [f"{hi} = max({hi}, max({q0}, {q1}))", f"{lo} = min({lo}, min({q0}, {q1}))"]
     changes = []
     if s.turning:
         changes.append(f"(({d0} > 0.0) != ({d1} > 0.0))")
     if s.crossings:
-        lines.append(f"{s.name('positive')}[lane] += step if ({q0} > 0.0) & ({q1} > 0.0) else 0.0")
+        lines.append(f"{s.acc('positive')} += step if ({q0} > 0.0) & ({q1} > 0.0) else 0.0")
         changes.append(f"(({q0} > 0.0) != ({q1} > 0.0))")
     if changes:
-        lines.append(f"flags += (moving & ({' | '.join(changes)})) * {1 << s.bit}")
+        lines.append(f"{s.name('lanes')} |= np.int64(moving & ({' | '.join(changes)})) << lane")
     if s.integral:
-        lines.append(f"{s.name('area')}[lane] += step * (0.5 * ({q0} + {q1}) + step * ({d0} - {d1}) / 12.0)")
+        lines.append(f"{s.acc('area')} += step * (0.5 * ({q0} + {q1}) + step * ({d0} - {d1}) / 12.0)")
     return lines
 
 
-
 def _scalar_refinement(s: _Subject) -> list[str]:
-    """The scalar pass over one lane of a step where the subject turns or crosses (its bit in the
-    lane's flags): the subject and its rates read again, then its refinements."""
+    """The scalar pass over the lanes where the subject turns or crosses on this step (the bits of
+    its mask, lowest first): the subject and its rates read again, then its refinements."""
     if s.evaluated:
         lines = [f"q0, d0, q1, d1 = _evaluated_step(ybuf, Pt, tvt, m, lane, step, {s.subject})"]
     else:
         lines = [line for end in (0, 1) for line in s.values(end, True, "")]
     if s.turning:
-        hi, lo = s.name("hi"), s.name("lo")
+        hi, lo = s.acc("hi"), s.acc("lo")
         lines += ["if (d0 > 0.0) != (d1 > 0.0):",
                   "    turning = _hermite_extremum(q0, d0, q1, d1, step)",
                   "    if d0 > 0.0:",
-                  f"        {hi}[lane] = max({hi}[lane], turning)"]
+                  f"        {hi} = max({hi}, turning)"]
         if s.peaks:
             found = s.name("found")
             lines += [f"        if {found}[lane] < n_peaks:",
                       f"            peaks[t0 + lane, kept, {s.columns[PEAKS]}, {found}[lane]] = turning",
                       f"            {found}[lane] += 1"]
-        lines += ["    else:", f"        {lo}[lane] = min({lo}[lane], turning)"]
+        lines += ["    else:", f"        {lo} = min({lo}, turning)"]
     if s.crossings:
         lines += ["if (q0 > 0.0) != (q1 > 0.0):",
                   "    s = _hermite_root(q0, d0, q1, d1, step)",
-                  f"    {s.name('positive')}[lane] += step * (s if q0 > 0.0 else 1.0 - s)",
-                  f"    {s.name('changes')}[lane] += 1.0",
+                  f"    {s.acc('positive')} += step * (s if q0 > 0.0 else 1.0 - s)",
+                  f"    {s.acc('changes')} += 1.0",
                   "    if q0 <= 0.0:",
-                  f"        {s.name('onsets')}[lane] += 1.0",
-                  f"        {s.name('onset_rate')}[lane] = max({s.name('onset_rate')}[lane], "
-                  "_hermite_slope(q0, d0, q1, d1, step, s))"]
-    return [f"if flags & {1 << s.bit}:", *("    " + line for line in lines)]
+                  f"        {s.acc('onsets')} += 1.0",
+                  f"        {s.acc('onset_rate')} = max({s.acc('onset_rate')}, _hermite_slope(q0, d0, q1, d1, step, s))"]
+    # the lowest set bit's lane: a de Bruijn sequence's table (numba has no count of trailing zeros)
+    return [f"while {s.name('lanes')}:",
+            f"    low = {s.name('lanes')} & -{s.name('lanes')}",
+            f"    {s.name('lanes')} ^= low",
+            "    lane = _DE_BRUIJN_LANES[((low * 0x077CB531) & 0xFFFFFFFF) >> 27]",
+            "    step = dt[m, lane]",
+            *("    " + line for line in lines)]
 
 
-def _node_extremes(s: _Subject) -> list[str]:
-    """After the steps, per lane: a quantity's extremes refined where its rate turns on the three
-    steps around the step of each node extreme (the true extreme lies on one of them)."""
-    lines = ["for lane in range(_TILE):"]
-    for extreme, at, turns, pick in (("hi", "hi_at", "d0 > 0.0 and d1 <= 0.0", "max"),
-                                     ("lo", "lo_at", "d0 < 0.0 and d1 >= 0.0", "min")):
-        value, node = s.name(extreme), s.name(at)
-        lines += [f"    for m in range(max(int({node}[lane]) - 1, 0), min(int({node}[lane]) + 2, M)):",
-                  "        step = dt[m, lane]",
-                  "        if step > 0.0:",
-                  f"            q0, d0, q1, d1 = _evaluated_step(ybuf, Pt, tvt, m, lane, step, {s.subject})",
-                  f"            if {turns}:",
-                  f"                {value}[lane] = {pick}({value}[lane], _hermite_extremum(q0, d0, q1, d1, step))"]
-    return lines
+def _node_extremes(subjects: list[_Subject]) -> list[str]:
+    """After the steps, per lane: the quantities' extremes refined where their rates turn on the
+    three steps around the step of each node extreme (the true extreme lies on one of them). One
+    loop over (subject, extreme) windows with one call site: each call inlines the model's rhs and
+    quantities twice, and a call site per window made multi_clearance's kernel compile for minutes."""
+    windows = [(s.subject, s.rows[at], s.rows[extreme], upper) for s in subjects if s.extremes and not s.turning
+               for extreme, at, upper in (("hi", "hi_at", 1), ("lo", "lo_at", 0))]
+    if not windows:
+        return []
+    return ["for lane in range(_TILE):",
+            f"    for subject, at, extreme, upper in {tuple(windows)}:",
+            "        for m in range(max(int(acc[at, lane]) - 1, 0), min(int(acc[at, lane]) + 2, M)):",
+            "            step = dt[m, lane]",
+            "            if step > 0.0:",
+            "                q0, d0, q1, d1 = _evaluated_step(ybuf, Pt, tvt, m, lane, step, subject)",
+            "                if upper and d0 > 0.0 and d1 <= 0.0:",
+            "                    acc[extreme, lane] = max(acc[extreme, lane], _hermite_extremum(q0, d0, q1, d1, step))",
+            "                elif not upper and d0 < 0.0 and d1 >= 0.0:",
+            "                    acc[extreme, lane] = min(acc[extreme, lane], _hermite_extremum(q0, d0, q1, d1, step))"]
 
 
 def _outputs(s: _Subject) -> list[str]:
-    values = {MAX: s.name("hi"), MIN: s.name("lo"), FRACTION: s.name("positive"), ONSETS: s.name("onsets"),
-              SIGN_CHANGES: s.name("changes"), INTEGRAL: s.name("area"), ONSET_RATE: s.name("onset_rate")}
-    return [f"records[t0 + lane, kept, {s.columns[c]}] = {v}[lane]" + (" / periods[lane]" if c == FRACTION else "")
-            for c, v in values.items() if s.columns[c] >= 0]
+    rows = {MAX: "hi", MIN: "lo", FRACTION: "positive", ONSETS: "onsets", SIGN_CHANGES: "changes", INTEGRAL: "area",
+            ONSET_RATE: "onset_rate"}
+    return [f"records[t0 + lane, kept, {s.columns[c]}] = {s.acc(row)}" + (" / acc[0, lane]" if c == FRACTION else "")
+            for c, row in rows.items() if s.columns[c] >= 0]
+
+
+#: lane of a power of two below 2**32 from its de Bruijn product (see _scalar_refinement)
+DE_BRUIJN_LANES = tuple(sorted(range(32), key=lambda bit: ((1 << bit) * 0x077CB531 & 0xFFFFFFFF) >> 27))
 
 
 def records_pass(groups) -> str:
@@ -183,34 +207,32 @@ def records_pass(groups) -> str:
     peaks)`` for a plan's ``groups`` table (:class:`gearmodels.models.base.RecordPlan`): every
     record of one tile's active lanes (output lane ``t0 + lane``) for kept period ``kept``."""
     subjects = [_Subject(g, row) for g, row in enumerate(groups)]
-    for bit, s in enumerate(s for s in subjects if s.turning or s.crossings):
-        s.bit = bit
-    # per lane, the subjects that turn or cross on the current step (a bit each), so that the
-    # scalar pass skips the other lanes and subjects with one test
-    body = ["M = dt.shape[0]", "n_peaks = peaks.shape[3]", "periods = np.zeros(_TILE)",
-            "refined = np.zeros(_TILE, dtype=np.int64)"]
+    initial = ["0.0"]  # row 0: the period's length in tau
     for s in subjects:
-        body += _accumulators(s)
-    loop = ["step = dt[m, lane]", "moving = step > 0.0", "periods[lane] += step", "flags = 0"]
+        s.rows = {}
+        for what, value in _accumulators(s):
+            s.rows[what] = len(initial)
+            initial.append(value)
+    refined = [s for s in subjects if s.turning or s.crossings]
+    body = ["M = dt.shape[0]", "n_peaks = peaks.shape[3]", f"acc = np.empty(({len(initial)}, _TILE))"]
+    body += [f"acc[{row}] = {value}" for row, value in enumerate(initial)]
+    body += [f"{s.name('found')} = np.zeros(_TILE, dtype=np.int64)" for s in subjects if s.peaks]
+    loop = ["step = dt[m, lane]", "moving = step > 0.0", "acc[0, lane] += step"]
     if any(s.evaluated for s in subjects):
         loop += ["par = _load_constants(Pt, lane)", "y0, y1 = _load_state(ybuf, m, lane), _load_state(ybuf, m + 1, lane)",
                  "c0, c1, c2 = _load_tables(tvt, m, 0, lane), _load_tables(tvt, m, 1, lane), _load_tables(tvt, m, 2, lane)"]
-    refine = []
+    if any(s.evaluated and not s.rated for s in subjects):
+        loop += ["quantities0, quantities1 = quantities(y0, par, c0), quantities(y1, par, c2)"]
     for s in subjects:
-        for end in (0, 1):
-            loop += s.values(end, s.needs_rate, s.name(""))
+        loop += [line for end in (0, 1) for line in s.values(end, s.needs_rate, s.name(""))]
         loop += _vector_updates(s)
-        if s.turning or s.crossings:
-            refine += _scalar_refinement(s)
-    loop += ["refined[lane] = flags", "turns += flags"]
-    body += ["for m in range(M):", "    turns = 0", "    step_index = float(m)", "    for lane in range(_TILE):", *("        " + v for v in loop)]
-    if refine:
-        body += ["    if turns == 0:", "        continue", "    for lane in range(_TILE):",
-                 "        flags = refined[lane]", "        if flags == 0:", "            continue",
-                 "        step = dt[m, lane]", *("        " + v for v in refine)]
-    for s in subjects:
-        if s.extremes and not s.turning:
-            body += _node_extremes(s)
+    # per subject, a bit per lane that turns or crosses on the step: the scalar pass visits only
+    # those (a test of every lane's flags mispredicted often enough to cost more than the steps)
+    body += ["for m in range(M):", "    step_index = float(m)", *(f"    {s.name('lanes')} = 0" for s in refined),
+             "    for lane in range(_TILE):", *("        " + v for v in loop)]
+    for s in refined:
+        body += ("    " + line for line in _scalar_refinement(s))
+    body += _node_extremes(subjects)
     body += ["for lane in range(_TILE):", "    if active[lane]:", *("        " + v for s in subjects for v in _outputs(s))]
     return ("\n@_inline\ndef _period_records(ybuf, tvt, Pt, dt, per_step, active, t0, kept, records, peaks):\n"
             + "".join(f"    {line}\n" for line in body))

@@ -152,10 +152,7 @@ def record_subjects(n_state: int, n_quantities: int) -> str:
     for piecewise-constant waves). ``rhs`` is inlined once: its cost, in code size and compile time,
     grows with every call site.
     """
-    # _quantity(y, p, c, k): quantity row k as selects (an index into the tuple would go through memory)
-    picks = "".join(f"\n    value = q[{k}] if k == {k} else value" for k in range(1, n_quantities))
-    lines = ["@_inline", "def _quantity(y, p, c, k):", "    q = quantities(y, p, c)", f"    value = q[0]{picks}",
-             "    return value", "", "", "@_inline", "def _subject(y, p, start, mid, end, s, h, j):",
+    lines = ["@_inline", "def _subject(y, p, start, mid, end, s, h, j):",
              "    c = start if s == 0.0 else end"]
     lines += ["    f = rhs(y, p, c)", f"    if j < {n_state}:\n        return y[j], f[j]"]
     if n_quantities:

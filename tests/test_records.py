@@ -34,6 +34,24 @@ def test_records_of_a_sine_match_their_exact_values(steps, tol):
     np.testing.assert_allclose(records["x_integral"], 0.0, atol=tol)
 
 
+def test_every_lane_of_a_tile_is_refined_with_its_own_values():
+    # 40 lanes (a tile of 32 and part of the next), each a sine of its own phase, so that their
+    # extremes and crossings fall on different steps: the scalar pass refines the lanes that a
+    # step's mask names, and a lane refined with another's values would keep its node extreme
+    # (7.5e-5 off at 256 steps) or miss its crossings
+    lanes = 40
+    phases = PHI + 2.0 * np.pi * np.arange(lanes) / lanes
+    params = {**LINEAR, "d": np.full(lanes, LINEAR["d"])}
+    settings = RK4Settings(steps_per_period=256, transient_periods=0, kept_periods=2)
+    records = integrate_lanes(DUFFING, params, settings, np.array([np.sin(phases), np.cos(phases)])).records
+    np.testing.assert_allclose(records["x_max"], 1.0, atol=4e-9)
+    np.testing.assert_allclose(records["x_min"], -1.0, atol=4e-9)
+    np.testing.assert_allclose(records["penetration_max"], 0.5, atol=4e-9)
+    np.testing.assert_allclose(records["contact_fraction"], 1.0 / 3.0, atol=4e-9)
+    np.testing.assert_array_equal(records["contact_onsets"], 1.0)
+    np.testing.assert_array_equal(records["x_sign_changes"], 2.0)
+
+
 # a forced nonlinear case with a stable period-1 orbit (Floquet multipliers of modulus 0.077) that
 # enters the contact once per period, from its state at phase 0 (60 periods from (0.3, -0.2))
 FORCED = {"xi": 0.15, "beta": 0.1, "k_c": 4.0, "d": 0.3, "F": 0.6, "Omega": 1.1}

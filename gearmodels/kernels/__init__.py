@@ -118,7 +118,7 @@ class ModelKernels:
     def _for_plan(self, plan) -> dict:
         key = plan.groups.tobytes() + str(plan.groups.shape).encode()
         if key not in self._recording:
-            namespace = {**self._namespace, "_DE_BRUIJN_LANES": records.DE_BRUIJN_LANES}
+            namespace = dict(self._namespace)
             source = records.records_pass(plan.groups)
             exec(compile(source, f"<records pass of model {self._model}>", "exec"), namespace)
             tag = hashlib.sha256((self._tag + source).encode()).hexdigest()[:16]
@@ -172,7 +172,6 @@ def model_kernels(model) -> ModelKernels:
     if id(model) in _BUILT:
         return _BUILT[id(model)]
     sizes = model.check_functions()
-    assert rk4.TILE <= len(records.DE_BRUIJN_LANES), "the records pass keeps a tile's lanes as bits of an int64"
     positions, velocities = model.second_order_pairs()
     namespace: dict = {}
     for body in _BODIES:

@@ -102,7 +102,6 @@ def _accumulators(s: _Subject) -> list[tuple[str, str]]:
             rows += [("hi_at", "0.0"), ("lo_at", "0.0")]
     if s.crossings:
         rows += [(what, "0.0") for what in ("positive", "onsets", "onset_rate", "changes")]
-
     if s.integral:
         rows.append(("area", "0.0"))
     return rows
@@ -161,11 +160,8 @@ def _scalar_refinement(s: _Subject) -> list[str]:
                   "    if q0 <= 0.0:",
                   f"        {s.acc('onsets')} += 1.0",
                   f"        {s.acc('onset_rate')} = max({s.acc('onset_rate')}, _hermite_slope(q0, d0, q1, d1, step, s))"]
-    # the lowest set bit's lane: a de Bruijn sequence's table (numba has no count of trailing zeros)
     return [f"while {s.name('lanes')}:",
-            f"    low = {s.name('lanes')} & -{s.name('lanes')}",
-            f"    {s.name('lanes')} ^= low",
-            "    lane = _DE_BRUIJN_LANES[((low * 0x077CB531) & 0xFFFFFFFF) >> 27]",
+            f"    lane, {s.name('lanes')} = _lowest_lane({s.name('lanes')})",
             "    step = dt[m, lane]",
             *("    " + line for line in lines)]
 
@@ -198,9 +194,6 @@ def _outputs(s: _Subject) -> list[str]:
             for c, row in rows.items() if s.columns[c] >= 0]
 
 
-#: lane of a power of two below 2**32 from its de Bruijn product (see _scalar_refinement)
-DE_BRUIJN_LANES = tuple(sorted(range(32), key=lambda bit: ((1 << bit) * 0x077CB531 & 0xFFFFFFFF) >> 27))
-
 
 def records_pass(groups) -> str:
     """The source of ``_period_records(ybuf, tvt, Pt, dt, per_step, active, t0, kept, records,
@@ -226,8 +219,6 @@ def records_pass(groups) -> str:
     for s in subjects:
         loop += [line for end in (0, 1) for line in s.values(end, s.needs_rate, s.name(""))]
         loop += _vector_updates(s)
-    # per subject, a bit per lane that turns or crosses on the step: the scalar pass visits only
-    # those (a test of every lane's flags mispredicted often enough to cost more than the steps)
     body += ["for m in range(M):", "    step_index = float(m)", *(f"    {s.name('lanes')} = 0" for s in refined),
              "    for lane in range(_TILE):", *("        " + v for v in loop)]
     for s in refined:

@@ -21,6 +21,9 @@ _inline_jit = numba.njit(cache=True, nogil=True, inline="always")
 
 #: lanes per tile: its tables and step buffer stay in L2 (16: no faster, 64: slower)
 TILE = 32
+#: the lane of each power of two below 2**32 from its de Bruijn product (see _lowest_lane)
+_DE_BRUIJN_LANES = tuple(sorted(range(32), key=lambda bit: ((1 << bit) * 0x077CB531 & 0xFFFFFFFF) >> 27))
+assert TILE <= len(_DE_BRUIJN_LANES), "the records pass keeps a tile's lanes as the bits of a mask"
 
 
 @kernel_body()
@@ -136,6 +139,14 @@ def _load_tile(t0, y, P, tv, dt, status, ybuf, row, Pt, tvt, h, active):
             h[1, m, lane] = step / 6.0
             h[2, m, lane] = 1.0 / step if step > 0.0 else 0.0
     return L
+
+
+@_inline_jit
+def _lowest_lane(lanes):
+    """The lane of a mask's lowest set bit, and the mask without it (numba has no count of
+    trailing zeros: a de Bruijn table instead)."""
+    low = lanes & -lanes
+    return _DE_BRUIJN_LANES[((low * 0x077CB531) & 0xFFFFFFFF) >> 27], lanes ^ low
 
 
 @_inline_jit

@@ -13,7 +13,8 @@ from gearmodels.physics.contact_law import (check_clearance, check_restitution, 
                                             dimensionless_contact_constants, effective_restitution,
                                             hysteresis_factor, hysteresis_factor_scalar, lankarani_nikravesh_chi,
                                             pereira_constants, pereira_exponent, power_law_force,
-                                            power_law_force_scalar, series_contact_force, series_force)
+                                            power_law_force_scalar, series_contact_force, series_force,
+                                            series_potential)
 
 STEEL_E, STEEL_NU, FACE_WIDTH = 210e9, 0.3, 0.05  # seed 001's Table 1
 
@@ -119,6 +120,24 @@ def test_series_tangent_is_the_derivative():
     np.testing.assert_allclose(tangent, (upper - lower) / (2 * step), rtol=1e-6)
     # and it never exceeds either spring: the teeth, or the law's own tangent at the whole penetration
     assert np.all(tangent <= tooth * (1 + 1e-12))
+
+
+def test_series_potential_is_the_work_of_the_force_and_its_stiffness_derivative_the_parametric_work():
+    _, tooth, coefficient, exponent = series_cases()
+    penetration = 1e-6
+    nodes, weights = np.polynomial.legendre.leggauss(40)
+    path = 0.5 * penetration * (nodes + 1.0)
+    work = sum(0.5 * penetration * w * series_contact_force(d, tooth, coefficient, exponent)[0]
+               for d, w in zip(path, weights))
+    energy, by_stiffness = series_potential(penetration, tooth, coefficient, exponent)
+    # the force is smooth in d except at 0, where d^n is integrable: 40 Gauss nodes reach 1e-7
+    np.testing.assert_allclose(energy, work, rtol=1e-7)
+    step = 1e-5 * tooth
+    upper, _ = series_potential(penetration, tooth + step, coefficient, exponent)
+    lower, _ = series_potential(penetration, tooth - step, coefficient, exponent)
+    # where the teeth are far stiffer than the contact the derivative vanishes below the difference's rounding
+    rounding = 1e-9 * energy / tooth
+    assert np.all(np.abs(by_stiffness - (upper - lower) / (2 * step)) <= 1e-7 * by_stiffness + rounding)
 
 
 def test_series_force_limits():

@@ -147,6 +147,18 @@ def series_contact_force(penetration, tooth_stiffness, coefficient, exponent):
     return np.vectorize(series_force, otypes=[float, float])(penetration, tooth_stiffness, coefficient, exponent)
 
 
+def series_potential(penetration, tooth_stiffness, coefficient, exponent):
+    """The elastic energy stored at the total penetration ``d`` of :func:`series_force`'s springs,
+    ``F^2 / (2 k_t) + K delta_c^(n+1) / (n+1)`` (0 apart), and its derivative in the teeth's
+    stiffness at fixed ``d``, ``F^2 / (2 k_t^2)`` (the energy is the minimum over the split of ``d``,
+    so only the teeth's explicit term moves): the parametric work a time-varying ``k_t`` does.
+    Arrays broadcast; any consistent units."""
+    force, _ = series_contact_force(penetration, tooth_stiffness, coefficient, exponent)
+    share = (force / coefficient) ** (1.0 / exponent)
+    energy = 0.5 * force**2 / tooth_stiffness + force * share / (exponent + 1.0)
+    return energy, 0.5 * (force / tooth_stiffness) ** 2
+
+
 def _restitution_of_chi(chi: float) -> float:
     """The root ``e`` in (0, 1] of ``chi (1 + e) = ln((1 + chi) / (1 - chi e))`` (``e = -1`` is the
     other one); ``1`` at ``chi = 0``. The residual falls with ``e``, positive at 0 and negative at

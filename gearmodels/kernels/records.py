@@ -153,7 +153,9 @@ def _scalar_refinement(s: _Subject) -> list[str]:
     """The scalar pass over the lanes where the subject turns or crosses on this step (the bits of
     its mask, lowest first): the subject and its rates read again, then its refinements."""
     if s.evaluated:
-        lines = [f"q0, d0, q1, d1 = _evaluated_step(ybuf, Pt, tvt, m, lane, step, {s.subject})"]
+        # the subject as a run-time integer: a literal would make numba compile _evaluated_step once
+        # per subject (seconds each, for a model with several sections)
+        lines = [f"q0, d0, q1, d1 = _evaluated_step(ybuf, Pt, tvt, m, lane, step, np.int64({s.subject}))"]
     else:
         lines = [line for end in (0, 1) for line in s.values(end, True, "")]
     if s.turning:
@@ -270,5 +272,5 @@ def records_pass(groups) -> str:
         body += ("    " + line for line in _scalar_refinement(s))
     body += _node_extremes(subjects)
     body += ["for lane in range(_TILE):", "    if active[lane]:", *("        " + v for s in subjects for v in _outputs(s))]
-    return ("\n@_inline\ndef _period_records(ybuf, tvt, Pt, dt, per_step, active, t0, kept, records, peaks):\n"
+    return ("\n@_called\ndef _period_records(ybuf, tvt, Pt, dt, per_step, active, t0, kept, records, peaks):\n"
             + "".join(f"    {line}\n" for line in body))

@@ -119,14 +119,14 @@ def _side(sign, y, p, c, tooth_1, tooth_2):
             sign * elastic * by_memory)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def rhs(y, p, c):
     drive = _side(1.0, y, p, c, c[C.drive_1], c[C.drive_2])[0]
     back = _side(-1.0, y, p, c, c[C.back_1], c[C.back_2])[0]
     return y[1], c[C.force] - (1.0 + c[C.drive_friction]) * drive - (1.0 + c[C.back_friction]) * back, 0.0
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def jacobian(y, p, c):
     _, dx_d, dv_d, du_d = _side(1.0, y, p, c, c[C.drive_1], c[C.drive_2])
     _, dx_b, dv_b, du_b = _side(-1.0, y, p, c, c[C.back_1], c[C.back_2])
@@ -136,12 +136,12 @@ def jacobian(y, p, c):
             0.0, 0.0, 0.0)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def switching(y, p, c):
     return clearance_surfaces(y[0], c[C.backlash])
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def memory(y, p, c, k, rising):
     # contact begins where x - D rises through 0 (drive side) or x + D falls through 0 (back side):
     # w keeps the penetration rate there, the approach velocity, as sqrt(rate^2 - U_FLOOR^2) (0
@@ -153,7 +153,7 @@ def memory(y, p, c, k, rising):
     return x, v, w
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def quantities(y, p, c):
     force = _side(1.0, y, p, c, c[C.drive_1], c[C.drive_2])[0] + _side(-1.0, y, p, c, c[C.back_1], c[C.back_2])[0]
     x = y[0]

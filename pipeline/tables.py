@@ -152,7 +152,8 @@ def _labels(ds: xr.Dataset, plan: StudyPlan, selection: dict) -> np.ndarray:
     """The section labels (:func:`section_labels`) of the points of ``selection``, flattened."""
     period = ds["period"].isel(selection).values
     counts = [ds[s.count].isel(selection).values.reshape(period.size, -1) for s in plan.model.sections]
-    return section_labels(period.reshape(-1), counts)
+    motion = ds["motion"].isel(selection).values.reshape(-1) if "motion" in ds else None
+    return section_labels(period.reshape(-1), counts, motion)
 
 
 def sections_tables(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path) -> list[Path]:

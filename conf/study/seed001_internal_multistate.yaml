@@ -5,7 +5,8 @@
 # in the single- and double-tooth zones of each side), the n-p-q-r-s label of every point
 # (meshing_states.csv/.md at seed 001's Table 2 frequencies, meshing_state_ranges.csv/.md along the
 # sweep), phase portraits and mesh-force time histories at the Table 2 frequencies, the contact
-# metrics (DLC, DC1, TSI) and the flash temperature. The damping, the nominal
+# metrics (DLC, DC1, TSI), the flash temperature and every point classified (Lyapunov exponents, the
+# 0-1 test: period-n, quasi-periodic, chaotic; lyapunov.png). The damping, the nominal
 # backlash and its modulation, c_e and b_c are this project's choices (docs/models.md).
 defaults:
   - override /model: internal_multistate
@@ -44,10 +45,16 @@ chunk_points: 32
 solver:
   steps_per_period: 1024   # the step check: the hysteresis damping bound (47) at omega = 0.3 needs 941
   transient_periods: 300
-  kept_periods: 100
+  kept_periods: 1000   # the 0-1 test of the classification needs 1,000 Poincare samples
   max_period: 8
   # the fixed-step kernel is first order across the jump of the damping at contact (docs/models.md):
   # at 1,024 steps its period-1 orbits repeat only to about 2e-3 of their amplitude, so a tighter
   # tolerance reports discretisation artifacts as periods 2-8
   period_rtol: 2.0e-3
   local_maxima_per_period: 4
+
+analysis:
+  lyapunov: true
+  classify: true
+  transient_periods: 100
+  averaging_periods: 1000

@@ -11,18 +11,25 @@ from __future__ import annotations
 
 import numpy as np
 
+from gearmodels.analysis.classify import MOTION_CODES
 from gearmodels.analysis.periodicity import DIVERGED
 
-#: the label of a point whose stroboscopic samples repeat with no period up to the solver's limit
+#: the label of a point whose stroboscopic samples repeat with no period up to the solver's limit,
+#: where no classification says more (seed 001's reading)
 NOT_PERIODIC_LABEL = "chaotic"
 DIVERGED_LABEL = "diverged"
 
 
-def section_labels(period: np.ndarray, counts: list[np.ndarray]) -> np.ndarray:
+def section_labels(period: np.ndarray, counts: list[np.ndarray], motion: np.ndarray | None = None) -> np.ndarray:
     """Labels of points with detected ``period`` ``(L,)`` (n >= 1 periodic, else a periodicity flag)
-    and per-period crossing ``counts`` ``(L, kept)`` of each section, in the label's order."""
+    and per-period crossing ``counts`` ``(L, kept)`` of each section, in the label's order. A point
+    without a period is labelled by its ``motion`` code where the study classified it (chaotic,
+    quasi-periodic, periodic beyond max period, unresolved), else :data:`NOT_PERIODIC_LABEL`."""
     period = np.asarray(period)
     labels = np.full(period.shape, NOT_PERIODIC_LABEL, dtype=object)
+    if motion is not None:
+        for lane in np.flatnonzero(period == 0):
+            labels[lane] = MOTION_CODES[int(motion[lane])].replace("_", " ")
     labels[period == DIVERGED] = DIVERGED_LABEL
     for lane in np.flatnonzero(period >= 1):
         n = int(period[lane])

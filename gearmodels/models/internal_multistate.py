@@ -119,6 +119,9 @@ def _side(sign, y, p, c, tooth_1, tooth_2):
             sign * elastic * by_memory)
 
 
+# the model's functions are called by the kernels, not inlined into them: a step is the series
+# solve's anyway, and inlined copies at every call site of the RK4, crossing and records bodies
+# tripled the kernels' compile time
 @numba.njit(cache=True, nogil=True)
 def rhs(y, p, c):
     drive = _side(1.0, y, p, c, c[C.drive_1], c[C.drive_2])[0]

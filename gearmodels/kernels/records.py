@@ -272,5 +272,5 @@ def records_pass(groups) -> str:
         body += ("    " + line for line in _scalar_refinement(s))
     body += _node_extremes(subjects)
     body += ["for lane in range(_TILE):", "    if active[lane]:", *("        " + v for s in subjects for v in _outputs(s))]
-    return ("\n@_called\ndef _period_records(ybuf, tvt, Pt, dt, per_step, active, t0, kept, records, peaks):\n"
+    return ("\n@_inline\ndef _period_records(ybuf, tvt, Pt, dt, per_step, active, t0, kept, records, peaks):\n"
             + "".join(f"    {line}\n" for line in body))

@@ -101,9 +101,13 @@ def _own_client(cfg: ExecutorConfig):
         environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
                    if k != "MALLOC_TRIM_THRESHOLD_"}
         with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+            # without a dashboard the scheduler still serves its HTTP routes (health, metrics), by
+            # default on 8787: on a free port instead, so that a second cluster on the machine does
+            # not warn about it
             cluster = LocalCluster(n_workers=cfg.n_workers or os.cpu_count(), threads_per_worker=cfg.threads_per_worker,
                                    processes=True, memory_limit=cfg.memory_limit,
-                                   dashboard_address=cfg.dashboard_address, silence_logs=logging.ERROR)
+                                   dashboard_address=cfg.dashboard_address, silence_logs=logging.ERROR,
+                                   scheduler_kwargs=None if cfg.dashboard_address else {"dashboard_address": ":0"})
         client = Client(cluster)
     try:
         link = client.dashboard_link if cfg.dashboard_address or cfg.kind == "distributed" else None

@@ -29,3 +29,26 @@ def test_batch_cluster_settings_are_checked():
 
     with pytest.raises(ConfigError, match="executor.processes = 8 is out of range: allowed in \\[1, 4\\]"):
         validate_settings(Config(executor=ExecutorConfig(kind="slurm", cores=4, processes=8)))
+
+
+def test_a_local_cluster_without_a_dashboard_leaves_port_8787_alone(recwarn):
+    """With the dashboard off, the scheduler's HTTP routes take a free port: a second cluster on the
+    machine (another study, a notebook's) holding 8787 gives no warning."""
+    import socket
+    import warnings
+
+    from pipeline.executor import open_client
+
+    holder = socket.socket()
+    try:
+        holder.bind(("", 8787))
+        holder.listen()
+    except OSError:  # already held (another cluster): the case this is about
+        pass
+    try:
+        warnings.simplefilter("always")
+        with open_client(ExecutorConfig(n_workers=1, dashboard_address=None)) as client:
+            assert client.scheduler_info()["workers"]
+        assert not [w for w in recwarn if "8787" in str(w.message)]
+    finally:
+        holder.close()

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from gearmodels.analysis.classify import MOTION_CODES, PERIODIC
+from gearmodels.analysis.classify import PERIODIC, motion_name
 from gearmodels.analysis.continuation import coexistence_windows
 from gearmodels.analysis.sections import section_labels
 from pipeline.config import ContinuationConfig, PlotConfig
@@ -40,7 +40,7 @@ def _motion_name(ds: xr.Dataset, selection: dict) -> str:
     if "motion" not in ds:
         return {-2: "not computed", -1: "diverged", 0: "not periodic"}.get(period, f"period-{period}")
     motion = int(ds["motion"].isel(selection).values)
-    return f"period-{period}" if motion == PERIODIC else MOTION_CODES[motion].replace("_", " ")
+    return f"period-{period}" if motion == PERIODIC else motion_name(motion)
 
 
 #: the points table's contact metrics: (store variable, column), the column prefixed by the contact's

@@ -33,6 +33,11 @@ MOTION_CODES = {NOT_COMPUTED: "not_computed", DIVERGED: "diverged", UNRESOLVED: 
                 PERIODIC: "periodic", LONG_PERIODIC: "periodic_beyond_max_period",
                 QUASI_PERIODIC: "quasi_periodic", CHAOTIC: "chaotic"}
 
+def motion_name(code: int) -> str:
+    """A motion code as tables and labels print it: ``MOTION_CODES`` with spaces."""
+    return MOTION_CODES[int(code)].replace("_", " ")
+
+
 #: the 0-1 test needs this many samples to tell quasi-periodic from chaotic motion
 MIN_SAMPLES = 1000
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gearmodels.analysis.classify import MOTION_CODES
+from gearmodels.analysis.classify import motion_name
 from gearmodels.analysis.periodicity import DIVERGED
 
 #: the label of a point whose stroboscopic samples repeat with no period up to the solver's limit,
@@ -29,7 +29,7 @@ def section_labels(period: np.ndarray, counts: list[np.ndarray], motion: np.ndar
     labels = np.full(period.shape, NOT_PERIODIC_LABEL, dtype=object)
     if motion is not None:
         for lane in np.flatnonzero(period == 0):
-            labels[lane] = MOTION_CODES[int(motion[lane])].replace("_", " ")
+            labels[lane] = motion_name(motion[lane])
     labels[period == DIVERGED] = DIVERGED_LABEL
     for lane in np.flatnonzero(period >= 1):
         n = int(period[lane])

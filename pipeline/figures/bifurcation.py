@@ -7,7 +7,6 @@ panel has the DLC and DC1 panels under it (pipeline.figures.metrics)."""
 from __future__ import annotations
 
 import os
-import textwrap
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -18,14 +17,16 @@ from matplotlib.colors import ListedColormap
 
 from pipeline.config import PlotConfig
 from pipeline.figures.metrics import MetricArrays, metric_panels
-from pipeline.figures.panels import (TITLE_Y, MotionColours, axis_label, frequency_edges, grid_shape, panel_title,
-                                     save, share_x, uniform)
+from pipeline.figures.panels import MotionColours, axis_label, frequency_edges, grid_shape, panel_title, uniform
+from pipeline.figures.tiles import PanelTiles
 from pipeline.plan import StudyPlan
 from pipeline.views import frequency_axis, grid_panels
 
 #: threads reading a panel's chunks ahead (fewer in each of several drawing processes: see
 #: pipeline.figures.stage)
 LOAD_THREADS = os.cpu_count() or 1
+#: a panel's samples up to this size are read once for both passes over them (range, histogram)
+HELD_PANEL_BYTES = 256 * 2**20
 # a single sample must stay visible: the density scale starts at mid-grey
 _DENSITY = ListedColormap(plt.get_cmap("Greys")(np.linspace(0.55, 1.0, 256)))
 
@@ -49,42 +50,31 @@ def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: 
     dims, panels = grid_panels(ds, plan, (faxis.name, *pooled))
     freq = ds[faxis.name].values.astype(float)
     edges_f = frequency_edges(freq, plots.max_frequency_bins)
-    rows, cols = grid_shape(len(panels), ds.sizes[dims[0]] if len(dims) > 1 else 1)
+    _, cols = grid_shape(len(panels), ds.sizes[dims[0]] if len(dims) > 1 else 1)
     metrics = MetricArrays(ds)
     # per panel: the diagram, then (with metrics) its DLC and DC1 panels on the same frequency axis
-    stack = 3 if metrics.contacts else 1
-    fig, axes = plt.subplots(stack * rows, cols, figsize=(max(4.2 * cols, 6.0), (3.2 + 2.2 * (stack > 1)) * rows + 0.4),
-                             squeeze=False, gridspec_kw={"height_ratios": [3, 1.1, 1.1][:stack] * rows})
+    heights = (2.55, 0.95, 0.95) if metrics.contacts else (2.55,)
+    tiles = PanelTiles(len(panels), cols, heights, width=max(4.2, 6.0 / cols),
+                       xlim=(edges_f[0], edges_f[-1]), xlabel=axis_label(plan, faxis))
     f_bin = np.clip(np.searchsorted(edges_f, freq, side="right") - 1, 0, edges_f.size - 2)
     colours = MotionColours(ds, plan.solver.max_period)
     shown = set()
     for i, index in enumerate(panels):
-        ax = axes[stack * (i // cols), i % cols]
+        axes = tiles.fresh()
         selection = dict(zip(dims, index))
-        shown |= bifurcation_panel(ax, x.isel(selection).transpose(faxis.name, "sample"), faxis.name,
+        shown |= bifurcation_panel(axes[0], x.isel(selection).transpose(faxis.name, "sample"), faxis.name,
                                    edges_f, f_bin, plots.x_bins, colours, selection, pooled)
-        ax.set_title(panel_title(ds, dims, index, plan), fontsize=8, y=TITLE_Y)
-        ax.set_ylabel(label, fontsize=8)
-        ax.tick_params(labelsize=7)
+        axes[0].set_title(panel_title(ds, dims, index, plan), fontsize=8)
+        axes[0].set_ylabel(label, fontsize=8)
         if metrics.contacts:
-            metric_panels(axes[stack * (i // cols) + 1, i % cols], axes[stack * (i // cols) + 2, i % cols], metrics,
-                          selection, faxis.name, freq, pooled, legend=i == 0)
-    for j in range(len(panels), rows * cols):
-        for k in range(stack):
-            axes[stack * (j // cols) + k, j % cols].set_visible(False)
-    share_x(axes, edges_f)
-    for ax in axes[-1]:
-        ax.set_xlabel(axis_label(plan, faxis), fontsize=8)
-    colours.legend(fig, shown)
+            metric_panels(axes[1], axes[2], metrics, selection, faxis.name, freq, pooled, legend=i == 0)
+        tiles.place(i)
     title = (f"{plan.study}: bifurcation diagrams ({what}, {ds.sizes['cycle']} periods per point"
              + (", coloured by motion type)" if colours.classified else ")")
              + (f"; under each, the {metrics.contacts[0]}'s dynamic load coefficient DLC and the disengagement "
                 "duty cycle DC1" + (" of every contact" if len(metrics.contacts) > 1 else "")
                 if metrics.contacts else ""))
-    # about 11 characters per inch at this size: a one-panel figure breaks the title
-    fig.suptitle(textwrap.fill(title, width=int(11 * fig.get_figwidth())), fontsize=10)
-    fig.tight_layout(rect=(0, 0.12 / rows if shown else 0, 1, 1))
-    return save(fig, out / "bifurcation.png", dpi=150, tight=False)
+    return tiles.save(out / "bifurcation.png", title, colours.handles(shown))
 
 
 def bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, f_bin: np.ndarray, x_bins: int,
@@ -92,8 +82,14 @@ def bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, f
     """A 2-D histogram of one panel's samples (frequency x value), drawn as one image; with motion
     types in the store each frequency bin takes the colour of its points' (majority) motion type,
     the points of the ``pooled`` axes included. Returns the colour codes drawn."""
+    # read once when small enough to hold (a panel of 1,000 samples at 161 frequencies is 1.3 MB)
+    held = list(_chunk_blocks(panel, fdim)) if panel.nbytes <= HELD_PANEL_BYTES else None
+
+    def blocks():
+        return held if held is not None else _chunk_blocks(panel, fdim)
+
     lo, hi = np.inf, -np.inf
-    for _, _, block in _chunk_blocks(panel, fdim):
+    for _, _, block in blocks():
         if np.isfinite(block).any():
             lo, hi = min(lo, np.nanmin(block)), max(hi, np.nanmax(block))
     if not np.isfinite(lo):
@@ -102,7 +98,7 @@ def bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, f
     pad = 0.02 * (hi - lo) or 0.5
     edges_x = np.linspace(lo - pad, hi + pad, x_bins + 1)
     hist = np.zeros((edges_f.size - 1) * x_bins)
-    for start, stop, block in _chunk_blocks(panel, fdim):
+    for start, stop, block in blocks():
         keep = np.isfinite(block)
         x_bin = np.clip(((block[keep] - edges_x[0]) * (x_bins / (edges_x[-1] - edges_x[0]))).astype(np.int64),
                         0, x_bins - 1)

@@ -1,8 +1,9 @@
-"""What the figure families share: grids of panels and their titles, axis labels, one x range for
-a grid of panels, bin edges, categorical maps, the motion types' colours, and saving."""
+"""What the figure families share: grids of panels and their titles, axis labels, bin edges,
+categorical maps, the motion types' colours, and saving."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import matplotlib
@@ -14,13 +15,13 @@ from matplotlib.layout_engine import PlaceHolderLayoutEngine
 from matplotlib.patches import Patch
 
 from pipeline.outputs import replacing
+
+try:  # mathtext's own table of TeX names (private: without it the titles keep their math)
+    from matplotlib._mathtext_data import tex2uni
+except ImportError:
+    tex2uni = {}
 from pipeline.plan import StudyPlan
 from pipeline.views import MotionCategories
-
-#: where a panel's title sits: just above the axes, as matplotlib places it when nothing is on top,
-#: given rather than found (finding it measures the panel's tick labels at every layout and draw)
-TITLE_Y = 1.0
-
 
 def axis_label(plan: StudyPlan, axis) -> str:
     if axis.param and axis.param in plan.model.params:
@@ -40,10 +41,20 @@ def panel_title(ds: xr.Dataset, dims: tuple[str, ...], index: tuple[int, ...], p
         axis = next(a for a in plan.grid.axes if a.name == dim)
         value = ds[dim].values[i]
         if axis.param and axis.param in plan.model.params:
-            parts.append(f"{plan.model.params[axis.param].symbol or axis.param} = {value:g}")
+            parts.append(f"{plain_symbol(plan.model.params[axis.param].symbol or axis.param)} = {value:g}")
         else:
             parts.append(f"{dim} = {value}")
     return ", ".join(parts)
+
+
+def plain_symbol(symbol: str) -> str:
+    """``symbol`` as plain text where it is one letter in math mode (``$b$``, ``$\\xi$``): a panel
+    title is new text at every panel, and laying out math costs 10-15 ms a title."""
+    match = re.fullmatch(r"\$(?:([A-Za-z])|\\([A-Za-z]+))\$", symbol)
+    if match is None:
+        return symbol
+    letter, name = match.groups()
+    return letter or (chr(tex2uni[name]) if name in tex2uni else symbol)
 
 
 def grid_shape(n: int, rows_hint: int):
@@ -53,16 +64,6 @@ def grid_shape(n: int, rows_hint: int):
     rows = rows_hint if 1 < rows_hint <= n and n % rows_hint == 0 else int(np.ceil(np.sqrt(n)))
     cols = int(np.ceil(n / rows))
     return rows, cols
-
-
-def share_x(axes: np.ndarray, edges_f: np.ndarray) -> None:
-    """What ``sharex=True`` gives a grid of panels (one frequency range, tick labels on the bottom
-    row only) without linking the axes, whose every limit change then visits all the others: with
-    90 panels that linking was most of the drawing time."""
-    for ax in axes.flat:
-        ax.set_xlim(edges_f[0], edges_f[-1])
-    for ax in axes[:-1].flat:
-        ax.tick_params(labelbottom=False)
 
 
 def frequency_edges(freq: np.ndarray, max_bins: int | None = None) -> np.ndarray:
@@ -125,8 +126,6 @@ class MotionColours(MotionCategories):
         rgb = np.array(matplotlib.colors.to_rgb(self.colours[code]))
         return LinearSegmentedColormap.from_list("", [0.45 * rgb + 0.55, 0.75 * rgb])
 
-    def legend(self, fig, codes) -> None:
-        if codes:
-            handles = [Patch(color=self.colours[c], label=self.labels[c]) for c in sorted(codes)]
-            fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 5), fontsize=7, frameon=False,
-                       bbox_to_anchor=(0.5, 0.0))
+    def handles(self, codes) -> list[Patch]:
+        """Legend entries of the motion types ``codes``."""
+        return [Patch(color=self.colours[c], label=self.labels[c]) for c in sorted(codes)]

@@ -5,16 +5,15 @@ drawn as the bifurcation diagrams are (pipeline.figures.bifurcation)."""
 
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
 
 from pipeline.config import PlotConfig
 from pipeline.figures.bifurcation import bifurcation_panel
-from pipeline.figures.panels import TITLE_Y, MotionColours, axis_label, frequency_edges, panel_title, save, share_x
+from pipeline.figures.panels import MotionColours, axis_label, frequency_edges, panel_title
+from pipeline.figures.tiles import PanelTiles
 from pipeline.plan import StudyPlan
 from pipeline.views import frequency_axis, grid_panels
 
@@ -34,23 +33,17 @@ def sections_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
     edges_f = frequency_edges(freq, plots.max_frequency_bins)
     f_bin = np.clip(np.searchsorted(edges_f, freq, side="right") - 1, 0, edges_f.size - 2)
     colours = MotionColours(ds, plan.solver.max_period)
-    fig, axes = plt.subplots(len(panels), len(columns), figsize=(3.3 * len(columns), 3.0 * len(panels) + 0.8),
-                             squeeze=False)
+    tiles = PanelTiles(len(panels) * len(columns), len(columns), (2.2,), width=3.3,
+                       xlim=(edges_f[0], edges_f[-1]), xlabel=axis_label(plan, faxis), title_lines=2 if dims else 1)
     shown = set()
     for row, index in enumerate(panels):
         selection = dict(zip(dims, index))
         for col, (label, values) in enumerate(columns):
-            ax = axes[row, col]
+            (ax,) = tiles.fresh()
             shown |= bifurcation_panel(ax, values.isel(selection).transpose(faxis.name, "sample"), faxis.name,
                                        edges_f, f_bin, plots.x_bins, colours, selection)
-            ax.set_title(label if not dims else f"{label}\n{panel_title(ds, dims, index, plan)}", fontsize=8, y=TITLE_Y)
-            ax.tick_params(labelsize=7)
-    share_x(axes, edges_f)
-    for ax in axes[-1]:
-        ax.set_xlabel(axis_label(plan, faxis), fontsize=8)
-    colours.legend(fig, shown)
+            ax.set_title(label if not dims else f"{label}\n{panel_title(ds, dims, index, plan)}", fontsize=8)
+            tiles.place(row * len(columns) + col)
     title = (f"{plan.study}: bifurcation diagrams from the {len(columns)} Poincare sections "
              f"(stroboscopic, and the {len(sections)} event sections at the contacts' onsets)")
-    fig.suptitle(textwrap.fill(title, width=int(11 * fig.get_figwidth())), fontsize=10)
-    fig.tight_layout(rect=(0, 0.12 / len(panels) if shown else 0, 1, 1))
-    return save(fig, out / "sections.png", dpi=150, tight=False)
+    return tiles.save(out / "sections.png", title, colours.handles(shown))

@@ -126,8 +126,11 @@ def run_study(cfg: Config, client=None) -> Path:
         if not done.all():
             log.warning("store %s has %d of %d chunks done: the figures show the computed points only (stage=run "
                         "finishes the study)", path, done.sum(), done.size)
-        for figure in make_figures(path, plan, cfg.study.plots):
+        began = time.perf_counter()
+        made = make_figures(path, plan, cfg.study.plots)
+        for figure in made:
             log.info("figure %s", figure)
+        log.info("figures: %d files in %.1f s", len(made), time.perf_counter() - began)
     if run.stage == "continuation" or (run.stage == "all" and continuation_due(plan, path)):
         from pipeline.continuation import run_continuation
 

@@ -45,6 +45,7 @@ class MotionCategories:
 
     def __init__(self, ds: xr.Dataset, max_period: int):
         self.ds = ds
+        self._loaded = {}
         self.max_period = max_period
         self.classified = "motion" in ds
         self.labels = ["diverged", "unresolved" if self.classified else "not periodic"]
@@ -54,7 +55,9 @@ class MotionCategories:
 
     def codes(self, selection: dict, order: tuple[str, ...] | None = None) -> np.ndarray:
         def pick(name):
-            values = self.ds[name].isel(selection)
+            if name not in self._loaded:  # one value per point: read once for every panel's selection
+                self._loaded[name] = self.ds[name].load()
+            values = self._loaded[name].isel(selection)
             return (values.transpose(*order) if order else values).values
 
         period = pick("period")

@@ -1,4 +1,4 @@
-"""The figure stage drawn by several processes gives the files one process gives."""
+"""The figure stage drawn by several processes gives the files one process gives; the tiled figures' PNG writer."""
 
 import json
 
@@ -6,6 +6,7 @@ import numpy as np
 from PIL import Image
 
 from pipeline import figures
+from pipeline.figures.tiles import DPI, write_png
 from pipeline.outputs import MANIFEST
 from pipeline.run import run_study
 from pipeline.store import create_or_open
@@ -37,3 +38,12 @@ def test_figures_drawn_in_parallel_equal_the_serial_ones(tiny):
         assert np.array_equal(again, drawn[p.name]), p.name
     assert json.loads((path.parent / MANIFEST).read_text()) == manifest
     assert not [p for p in (path.parent / "figures").iterdir() if p.name.startswith(".")]  # no partial files left
+
+
+def test_the_tiled_figures_png_writer_round_trips_through_pil(tmp_path):
+    rng = np.random.default_rng(3)
+    blocks = [rng.integers(0, 256, (rows, 57, 4), dtype=np.uint8) for rows in (300, 1, 41)]  # runs of 256 rows
+    write_png(tmp_path / "t.png", blocks)
+    with Image.open(tmp_path / "t.png") as image:
+        assert image.mode == "RGBA" and round(image.info["dpi"][0]) == DPI
+        assert np.array_equal(np.asarray(image), np.concatenate(blocks))

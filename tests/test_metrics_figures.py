@@ -9,7 +9,7 @@ import pytest
 import xarray as xr
 from PIL import Image
 
-from pipeline.figures.bifurcation import bifurcation_figure
+from pipeline.figures.bifurcation import bifurcation_figures
 from pipeline.plan import make_plan
 from pipeline.run import run_study
 from pipeline.tables import metrics_summary
@@ -92,8 +92,8 @@ def test_the_stage_draws_the_metrics_figures_and_columns(sdof):
     assert [row["tsi"] for row in points] != [points[0]["tsi"]] * 2  # the two points differ in class
     # the DLC and DC1 panels under each diagram make it taller than the one drawn without metrics
     plan = make_plan(cfg)
-    with_metrics = Image.open(bifurcation_figure(ds, plan, cfg.study.plots, out)).size
-    without = Image.open(bifurcation_figure(ds.drop_vars(["dlc", "dc1", "tsi"]), plan, cfg.study.plots, out)).size
+    with_metrics = Image.open(bifurcation_figures(ds, plan, cfg.study.plots, out)[0]).size
+    without = Image.open(bifurcation_figures(ds.drop_vars(["dlc", "dc1", "tsi"]), plan, cfg.study.plots, out)[0]).size
     assert with_metrics[0] == without[0] and with_metrics[1] > 1.5 * without[1]
 
 

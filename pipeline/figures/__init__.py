@@ -1,10 +1,10 @@
 """Figures drawn from a study's store, one module per family: ``bifurcation`` (the streamed
-bifurcation diagrams), ``maps`` (period / motion and intensity maps), ``lyapunov``, ``series``
-(time series, phase portraits, spectra, Poincare maps, cycle curves), ``basins``, ``metrics``
-(the contact metrics under the bifurcation diagrams and the TSI map),
-``continuation`` (the continued branches over the brute-force diagram); ``panels`` holds what
-they share and ``stage`` draws them all (:func:`make_figures`). The tables are
-``pipeline.tables``'.
+bifurcation diagrams and the Lyapunov exponent under them), ``maps`` (period / motion and
+intensity maps), ``series`` (time series, phase portraits, spectra, Poincare maps, cycle
+curves), ``basins``, ``metrics`` (the contact metrics under the bifurcation diagrams and the TSI
+map), ``sections`` (seed 001's event sections), ``continuation`` (the continued branches over the
+brute-force diagram); ``panels`` holds what they share, ``tiles`` draws many-panel figures panel
+by panel, and ``stage`` draws them all (:func:`make_figures`). The tables are ``pipeline.tables``'.
 """
 
 import matplotlib

@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Iterable
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -18,7 +19,7 @@ from matplotlib.colors import ListedColormap
 from pipeline.config import PlotConfig
 from pipeline.figures.metrics import MetricArrays, metric_panels
 from pipeline.figures.panels import MotionColours, axis_label, frequency_edges, grid_shape, panel_title, uniform
-from pipeline.figures.tiles import PanelTiles
+from pipeline.figures.tiles import PanelTemplate, TiledImage
 from pipeline.plan import StudyPlan
 from pipeline.views import frequency_axis, grid_panels
 
@@ -31,50 +32,118 @@ HELD_PANEL_BYTES = 256 * 2**20
 _DENSITY = ListedColormap(plt.get_cmap("Greys")(np.linspace(0.55, 1.0, 256)))
 
 
-def bifurcation_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path) -> Path | None:
-    faxis = frequency_axis(plan, plots)
-    if faxis is None:
-        return None
-    obs = plan.model.state_names[plan.model.observable]
-    if plots.bifurcation_variable == "local_maxima":
-        x = ds["local_maxima"].stack(sample=("cycle", "peak"))
-        label, what = f"local maxima of {obs}", "local maxima of x"
-    else:
-        x = ds["poincare"].sel(state=obs).rename(cycle="sample")
-        label, what = f"Poincare {obs}", "stroboscopic samples"
-    # several initial states per point share a panel: coexisting attractors side by side
-    pooled = tuple(a.name for a in plan.grid.axes if a.initial_state is not None and a.name != faxis.name)
-    if pooled:
-        x = x.stack(pooled_sample=(*pooled, "sample")).drop_vars(["pooled_sample", *pooled, "sample"],
-                                                                 errors="ignore").rename(pooled_sample="sample")
-    dims, panels = grid_panels(ds, plan, (faxis.name, *pooled))
-    freq = ds[faxis.name].values.astype(float)
-    edges_f = frequency_edges(freq, plots.max_frequency_bins)
-    _, cols = grid_shape(len(panels), ds.sizes[dims[0]] if len(dims) > 1 else 1)
-    metrics = MetricArrays(ds)
-    # per panel: the diagram, then (with metrics) its DLC and DC1 panels on the same frequency axis
-    heights = (2.55, 0.95, 0.95) if metrics.contacts else (2.55,)
-    tiles = PanelTiles(len(panels), cols, heights, width=max(4.2, 6.0 / cols),
-                       xlim=(edges_f[0], edges_f[-1]), xlabel=axis_label(plan, faxis))
-    f_bin = np.clip(np.searchsorted(edges_f, freq, side="right") - 1, 0, edges_f.size - 2)
-    colours = MotionColours(ds, plan.solver.max_period)
-    shown = set()
-    for i, index in enumerate(panels):
-        axes = tiles.fresh()
-        selection = dict(zip(dims, index))
-        shown |= bifurcation_panel(axes[0], x.isel(selection).transpose(faxis.name, "sample"), faxis.name,
-                                   edges_f, f_bin, plots.x_bins, colours, selection, pooled)
-        axes[0].set_title(panel_title(ds, dims, index, plan), fontsize=8)
-        axes[0].set_ylabel(label, fontsize=8)
-        if metrics.contacts:
-            metric_panels(axes[1], axes[2], metrics, selection, faxis.name, freq, pooled, legend=i == 0)
-        tiles.place(i)
-    title = (f"{plan.study}: bifurcation diagrams ({what}, {ds.sizes['cycle']} periods per point"
-             + (", coloured by motion type)" if colours.classified else ")")
-             + (f"; under each, the {metrics.contacts[0]}'s dynamic load coefficient DLC and the disengagement "
-                "duty cycle DC1" + (" of every contact" if len(metrics.contacts) > 1 else "")
-                if metrics.contacts else ""))
-    return tiles.save(out / "bifurcation.png", title, colours.handles(shown))
+class BifurcationFigures:
+    """bifurcation.png and, where the store has Lyapunov exponents, lyapunov.png (the largest
+    exponent under each diagram), drawn panel by panel: each panel's diagram is read and drawn once
+    for both. ``draw`` takes any of the panels, so several processes can draw their own into the
+    figures' files (``files``: the pixel files in ``out``, made by ``create``) before one ``save``."""
+
+    def __init__(self, ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path, files: bool = False,
+                 create: bool = True):
+        self.ds, self.plan, self.plots, self.out = ds, plan, plots, out
+        self.faxis = faxis = frequency_axis(plan, plots)
+        if faxis is None:
+            self.panels, self.images = [], {}
+            return
+        obs = plan.model.state_names[plan.model.observable]
+        if plots.bifurcation_variable == "local_maxima":
+            x = ds["local_maxima"].stack(sample=("cycle", "peak"))
+            self.label, self.what = f"local maxima of {obs}", "local maxima of x"
+        else:
+            x = ds["poincare"].sel(state=obs).rename(cycle="sample")
+            self.label, self.what = f"Poincare {obs}", "stroboscopic samples"
+        # several initial states per point share a panel: coexisting attractors side by side
+        self.pooled = pooled = tuple(a.name for a in plan.grid.axes
+                                     if a.initial_state is not None and a.name != faxis.name)
+        if pooled:
+            x = x.stack(pooled_sample=(*pooled, "sample")).drop_vars(["pooled_sample", *pooled, "sample"],
+                                                                     errors="ignore").rename(pooled_sample="sample")
+        self.x = x
+        self.dims, self.panels = grid_panels(ds, plan, (faxis.name, *pooled))
+        self.freq = ds[faxis.name].values.astype(float)
+        self.edges_f = frequency_edges(self.freq, plots.max_frequency_bins)
+        self.f_bin = np.clip(np.searchsorted(self.edges_f, self.freq, side="right") - 1, 0, self.edges_f.size - 2)
+        self.colours = MotionColours(ds, plan.solver.max_period)
+        self.metrics = MetricArrays(ds)
+        _, cols = grid_shape(len(self.panels), ds.sizes[self.dims[0]] if len(self.dims) > 1 else 1)
+        width, xlim, xlabel = max(4.2, 6.0 / cols), (self.edges_f[0], self.edges_f[-1]), axis_label(plan, faxis)
+        # per panel: the diagram, under it the DLC and DC1 panels (with metrics), or the exponent
+        self.diagram = PanelTemplate((2.55,), width, xlim, None if self.metrics.contacts else xlabel)
+        self.parts = {}
+        if self.metrics.contacts:
+            self.parts["bifurcation.png"] = PanelTemplate((0.95, 0.95), width, xlim, xlabel, title_lines=0)
+        if "lyapunov" in ds:
+            self.parts["lyapunov.png"] = PanelTemplate((1.75,), width, xlim, xlabel, title_lines=0)
+        self.images = {name: TiledImage(len(self.panels), cols,
+                                        [self.diagram.shape] + ([self.parts[name].shape] if name in self.parts else []),
+                                        out / f".{name}.tiles" if files else None, create)
+                       for name in ("bifurcation.png", *(["lyapunov.png"] if "lyapunov" in ds else []))}
+
+    def draw(self, panels: Iterable[int]) -> set[int]:
+        """Draw the panels numbered ``panels`` into the figures; the motion types' codes drawn."""
+        shown = set()
+        fill = {"bifurcation.png": self._metric_panels, "lyapunov.png": self._exponent_panel}
+        for i in panels:
+            index = self.panels[i]
+            selection = dict(zip(self.dims, index))
+            (ax,) = self.diagram.fresh()
+            shown |= bifurcation_panel(ax, self.x.isel(selection).transpose(self.faxis.name, "sample"),
+                                       self.faxis.name, self.edges_f, self.f_bin, self.plots.x_bins, self.colours,
+                                       selection, self.pooled)
+            ax.set_title(panel_title(self.ds, self.dims, index, self.plan), fontsize=8)
+            ax.set_ylabel(self.label, fontsize=8)
+            diagram = self.diagram.render()
+            for name, image in self.images.items():
+                if name in self.parts:
+                    shown |= fill[name](self.parts[name].fresh(), selection, legend=i == 0)
+                    image.place(i, diagram, self.parts[name].render())
+                else:
+                    image.place(i, diagram)
+        return shown
+
+    def _metric_panels(self, axes: list, selection: dict, legend: bool) -> set[int]:
+        metric_panels(*axes, self.metrics, selection, self.faxis.name, self.freq, self.pooled, legend=legend)
+        return set()
+
+    def _exponent_panel(self, axes: list, selection: dict, legend: bool) -> set[int]:
+        """The largest Lyapunov exponent against the frequency at ``selection``, coloured by motion
+        type (one line per point of the pooled axes); the codes drawn."""
+        (ax,) = axes
+        order = np.argsort(self.freq)
+        dims = (self.faxis.name, *self.pooled)
+        largest = self.ds["lyapunov"].isel(selection).isel(exponent=0).transpose(*dims).values
+        largest = largest.reshape(self.freq.size, -1)
+        codes = self.colours.codes(selection, order=dims).reshape(self.freq.size, -1)
+        ax.axhline(0.0, color="black", lw=0.5)
+        ax.plot(self.freq[order], largest[order], lw=0.5, color="0.6")
+        drawn = codes >= 0
+        freq = np.broadcast_to(self.freq[:, None], codes.shape)
+        ax.scatter(freq[drawn], largest[drawn], c=codes[drawn], cmap=self.colours.cmap, norm=self.colours.norm, s=3,
+                   linewidths=0)
+        ax.set_ylabel(r"$\lambda_1$ (per unit $\tau$)", fontsize=8)
+        return set(np.unique(codes[drawn]).tolist()) if self.colours.classified else set()
+
+    def save(self, shown: set[int], names: Iterable[str] | None = None) -> list[Path]:
+        """Write the figures ``names`` (default: all) with the legend of the codes ``shown``."""
+        titles = {
+            "bifurcation.png": (
+                f"{self.plan.study}: bifurcation diagrams ({self.what}, {self.ds.sizes['cycle']} periods per point"
+                + (", coloured by motion type)" if self.colours.classified else ")")
+                + (f"; under each, the {self.metrics.contacts[0]}'s dynamic load coefficient DLC and the "
+                   "disengagement duty cycle DC1" + (" of every contact" if len(self.metrics.contacts) > 1 else "")
+                   if self.metrics.contacts else "")),
+            "lyapunov.png": (f"{self.plan.study}: largest Lyapunov exponent "
+                             f"({self.plan.analysis.averaging_periods} averaging periods) and bifurcation diagram"),
+        }
+        handles = self.colours.handles(shown)
+        return [self.images[name].save(self.out / name, titles[name], handles)
+                for name in (self.images if names is None else names)]
+
+
+def bifurcation_figures(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path) -> list[Path]:
+    """bifurcation.png and lyapunov.png (where the store has exponents), drawn here."""
+    figures = BifurcationFigures(ds, plan, plots, out)
+    return figures.save(figures.draw(range(len(figures.panels)))) if figures.panels else []
 
 
 def bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, f_bin: np.ndarray, x_bins: int,

@@ -1,5 +1,5 @@
 """The contact metrics (``study.metrics``) drawn: DLC and DC1 against the bifurcation axis, under
-the bifurcation diagram (:func:`pipeline.figures.bifurcation.bifurcation_figure` calls
+the bifurcation diagram (:class:`pipeline.figures.bifurcation.BifurcationFigures` calls
 :func:`metric_panels`), and the tooth-surface-impact class over the period map's two axes."""
 
 from __future__ import annotations

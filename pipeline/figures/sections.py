@@ -13,7 +13,7 @@ import xarray as xr
 from pipeline.config import PlotConfig
 from pipeline.figures.bifurcation import bifurcation_panel
 from pipeline.figures.panels import MotionColours, axis_label, frequency_edges, panel_title
-from pipeline.figures.tiles import PanelTiles
+from pipeline.figures.tiles import PanelTemplate, TiledImage
 from pipeline.plan import StudyPlan
 from pipeline.views import frequency_axis, grid_panels
 
@@ -33,17 +33,18 @@ def sections_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
     edges_f = frequency_edges(freq, plots.max_frequency_bins)
     f_bin = np.clip(np.searchsorted(edges_f, freq, side="right") - 1, 0, edges_f.size - 2)
     colours = MotionColours(ds, plan.solver.max_period)
-    tiles = PanelTiles(len(panels) * len(columns), len(columns), (2.2,), width=3.3,
-                       xlim=(edges_f[0], edges_f[-1]), xlabel=axis_label(plan, faxis), title_lines=2 if dims else 1)
+    template = PanelTemplate((2.2,), 3.3, (edges_f[0], edges_f[-1]), axis_label(plan, faxis),
+                             title_lines=2 if dims else 1)
+    image = TiledImage(len(panels) * len(columns), len(columns), [template.shape])
     shown = set()
     for row, index in enumerate(panels):
         selection = dict(zip(dims, index))
         for col, (label, values) in enumerate(columns):
-            (ax,) = tiles.fresh()
+            (ax,) = template.fresh()
             shown |= bifurcation_panel(ax, values.isel(selection).transpose(faxis.name, "sample"), faxis.name,
                                        edges_f, f_bin, plots.x_bins, colours, selection)
             ax.set_title(label if not dims else f"{label}\n{panel_title(ds, dims, index, plan)}", fontsize=8)
-            tiles.place(row * len(columns) + col)
+            image.place(row * len(columns) + col, template.render())
     title = (f"{plan.study}: bifurcation diagrams from the {len(columns)} Poincare sections "
              f"(stroboscopic, and the {len(sections)} event sections at the contacts' onsets)")
-    return tiles.save(out / "sections.png", title, colours.handles(shown))
+    return image.save(out / "sections.png", title, colours.handles(shown))

@@ -1,12 +1,14 @@
 """The figure stage: every figure and table the study's grid supports, drawn from the store into
-``<study dir>/figures`` by one process, or by one per core for a study with many samples (the
-outputs are independent files), then recorded in the manifest."""
+``<study dir>/figures`` by one process, or by one per core for a study with many samples: the
+outputs are independent files, and the panels of the many-panel figures are independent tiles,
+which the processes draw into the figures' pixel files before the figures are written; then the
+outputs are recorded in the manifest."""
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
-from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -15,8 +17,7 @@ import xarray as xr
 from pipeline.config import PlotConfig
 from pipeline.figures import bifurcation
 from pipeline.figures.basins import basins_outputs
-from pipeline.figures.bifurcation import bifurcation_figure
-from pipeline.figures.lyapunov import lyapunov_figure
+from pipeline.figures.bifurcation import BifurcationFigures, bifurcation_figures
 from pipeline.figures.maps import intensity_map_figure, period_map_figure
 from pipeline.figures.metrics import tsi_map_figure
 from pipeline.figures.sections import sections_figure
@@ -30,13 +31,12 @@ from pipeline.tables import flash_temperature_table, metrics_summary, motion_sum
 #: what make_figures writes, in this order, each called as (store dataset, plan, plot config, figures
 #: directory); the names are looked up when called, so a test may replace one
 _OUTPUTS = {
-    "bifurcation_figure": lambda ds, plan, plots, out: bifurcation_figure(ds, plan, plots, out),
+    "bifurcation_figures": lambda ds, plan, plots, out: bifurcation_figures(ds, plan, plots, out),
     "period_map_figure": lambda ds, plan, plots, out: period_map_figure(ds, plan, plots, out),
     "tsi_map_figure": lambda ds, plan, plots, out: tsi_map_figure(ds, plan, plots, out),
     "series_figure": lambda ds, plan, plots, out: series_figure(ds, plan, out),
     "poincare_maps_figure": lambda ds, plan, plots, out: poincare_maps_figure(ds, plan, out),
     "cycle_curves_figure": lambda ds, plan, plots, out: cycle_curves_figure(plan, out),
-    "lyapunov_figure": lambda ds, plan, plots, out: lyapunov_figure(ds, plan, plots, out),
     "intensity_map_figure": lambda ds, plan, plots, out: intensity_map_figure(ds, plan, plots, out),
     "points_table": lambda ds, plan, plots, out: points_table(ds, plan, out),
     "motion_summary": lambda ds, plan, plots, out: motion_summary(ds, plan, plots, out),
@@ -46,18 +46,27 @@ _OUTPUTS = {
     "sections_tables": lambda ds, plan, plots, out: sections_tables(ds, plan, plots, out),
     "basins_outputs": lambda ds, plan, plots, out: basins_outputs(ds, plan, plots, out),
 }
-#: the outputs that read every Poincare sample, largest first: started first when drawn in parallel
-_READ_EVERY_SAMPLE = ("lyapunov_figure", "bifurcation_figure", "basins_outputs")
+#: the outputs drawn panel by panel, whose panels several processes share out
+_PANELLED = {"bifurcation_figures": BifurcationFigures}
+#: the other outputs that read every Poincare sample: started first when drawn in parallel
+_READ_EVERY_SAMPLE = ("basins_outputs",)
 #: Poincare samples (grid points x kept periods) from which the figures are drawn in parallel;
 #: below it a process's start-up (about 2 s to import matplotlib, xarray and zarr) is not repaid
 PARALLEL_FROM_SAMPLES = 2_000_000
+#: slices of a panelled output's panels per drawing process: small enough that a process which
+#: starts late (or draws slower panels) leaves little for the others to wait for
+SLICES_PER_PROCESS = 4
+
+
+def _open(store: Path) -> xr.Dataset:
+    # chunks=None: plain lazy indexing, each read goes straight to zarr without a dask graph
+    return xr.open_dataset(store, engine="zarr", chunks=None, cache=False)
 
 
 def _draw(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, names: list[str]) -> list[Path]:
     """The outputs ``names`` (entries of _OUTPUTS) drawn from ``store``."""
     made = []
-    # chunks=None: plain lazy indexing, each read goes straight to zarr without a dask graph
-    with xr.open_dataset(store, engine="zarr", chunks=None, cache=False) as ds:
+    with _open(store) as ds:
         for name in names:
             result = _OUTPUTS[name](ds, plan, plots, out)
             made += [p for p in (result if isinstance(result, list) else [result]) if p is not None]
@@ -74,25 +83,80 @@ def figure_processes(plan: StudyPlan) -> int:
     return cores if plan.grid.size * plan.solver.kept_periods >= PARALLEL_FROM_SAMPLES else 1
 
 
+#: in each drawing process, the panelled outputs it has opened, by (store, output): their store
+#: datasets and pixel files stay open for the process's next slices
+_opened: dict[tuple[str, str], object] = {}
+
+
+def _panelled(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, name: str):
+    key = (str(store), name)
+    if key not in _opened:
+        _opened[key] = _PANELLED[name](_open(store), plan, plots, out, files=True, create=False)
+    return _opened[key]
+
+
+def _draw_panels(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, name: str, panels: range) -> set[int]:
+    return _panelled(store, plan, plots, out, name).draw(panels)
+
+
+def _save_panelled(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, name: str, image: str,
+                   shown: set[int]) -> list[Path]:
+    return _panelled(store, plan, plots, out, name).save(shown, [image])
+
+
+def _share_out(pool: ProcessPoolExecutor, calls: list[tuple]) -> list:
+    """The results of ``calls`` (function, arguments...), computed by the pool's processes from the
+    first call on and by this process from the last one back, each call once."""
+    futures = [pool.submit(*call) for call in calls]
+    results = [None] * len(calls)
+    for k in reversed(range(len(calls))):
+        if futures[k].cancel():  # not started by the pool yet: this process takes it
+            results[k] = calls[k][0](*calls[k][1:])
+    for k, future in enumerate(futures):
+        if not future.cancelled():
+            results[k] = future.result()
+    return results
+
+
 def _draw_in_parallel(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, names: list[str],
                       processes: int) -> dict[str, list[Path]]:
-    """The outputs ``names`` drawn by ``processes`` processes, this one included: it takes the
-    largest output itself while the others start (importing matplotlib, xarray and zarr takes them
-    about 2 s), then, like them, the next one not started."""
-    queue = deque(sorted(names, key=lambda name: (_READ_EVERY_SAMPLE + (name,)).index(name)))
-    made, running = {}, {}
-    # spawned, not forked: the caller may hold threads (Dask's, zarr's) that a fork would copy mid-state
-    with ProcessPoolExecutor(processes - 1, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_start,
-                             initargs=(max(1, (os.cpu_count() or 1) // processes),)) as pool:
-        own = queue.popleft()
-        while own is not None:
-            while queue and sum(not f.done() for f in running.values()) < processes - 1:
-                name = queue.popleft()
-                running[name] = pool.submit(_draw, store, plan, plots, out, [name])
-            made[own] = _draw(store, plan, plots, out, [own])
-            own = queue.popleft() if queue else None
-        made.update({name: future.result() for name, future in running.items()})
-    return made
+    """The outputs ``names`` drawn by ``processes`` processes, this one included: the panels of the
+    panelled outputs in slices, then the others whole (the largest first), then the panelled
+    outputs' figures written from their pixel files."""
+    panelled = [name for name in names if name in _PANELLED]
+    args = (store, plan, plots, out)
+    try:
+        for name in panelled:  # their pixel files made here, before any process draws into them
+            _opened[(str(store), name)] = _PANELLED[name](_open(store), plan, plots, out, files=True, create=True)
+        slices = []
+        for name in panelled:
+            n = len(_opened[(str(store), name)].panels)
+            step = max(1, math.ceil(n / (SLICES_PER_PROCESS * processes)))
+            slices += [(name, range(a, min(a + step, n))) for a in range(0, n, step)]
+        whole = sorted((name for name in names if name not in _PANELLED),
+                       key=lambda name: (_READ_EVERY_SAMPLE + (name,)).index(name))
+        # spawned, not forked: the caller may hold threads (Dask's, zarr's) that a fork would copy mid-state
+        with ProcessPoolExecutor(processes - 1, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=_worker_start,
+                                 initargs=(max(1, (os.cpu_count() or 1) // processes),)) as pool:
+            results = _share_out(pool, [(_draw_panels, *args, name, panels) for name, panels in slices]
+                                 + [(_draw, *args, [name]) for name in whole])
+            shown = {name: set() for name in panelled}
+            for (name, _), codes in zip(slices, results):
+                shown[name] |= codes
+            images = [(name, image) for name in panelled for image in _opened[(str(store), name)].images]
+            saved = _share_out(pool, [(_save_panelled, *args, name, image, shown[name]) for name, image in images])
+        made = dict(zip(whole, results[len(slices):]))
+        for name in panelled:
+            made[name] = [p for (owner, _), paths in zip(images, saved) if owner == name for p in paths]
+        return made
+    finally:
+        for name in panelled:
+            figures = _opened.pop((str(store), name), None)
+            if figures is not None:
+                figures.ds.close()
+                for image in figures.images.values():
+                    image.discard()
 
 
 def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig, processes: int | None = None) -> list[Path]:

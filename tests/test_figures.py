@@ -6,7 +6,7 @@ import numpy as np
 from PIL import Image
 
 from pipeline import figures
-from pipeline.figures.tiles import DPI, write_png
+from pipeline.figures.tiles import DPI, PanelTemplate, write_png
 from pipeline.outputs import MANIFEST
 from pipeline.run import run_study
 from pipeline.store import create_or_open
@@ -47,3 +47,29 @@ def test_the_tiled_figures_png_writer_round_trips_through_pil(tmp_path):
     with Image.open(tmp_path / "t.png") as image:
         assert image.mode == "RGBA" and round(image.info["dpi"][0]) == DPI
         assert np.array_equal(np.asarray(image), np.concatenate(blocks))
+
+
+def test_a_pasted_image_draws_the_pixels_matplotlib_draws(tmp_path):
+    """PanelTemplate.paste (bins painted as pixels) against matplotlib drawing the same bins,
+    uniform and uneven ones: the same colour inside the axes (where the two could round a bin
+    boundary to neighbouring pixels)."""
+    rng = np.random.default_rng(5)
+    rgba = np.zeros((37, 23, 4), dtype=np.uint8)  # (x bins, y bins), empty bins transparent
+    filled = rng.random((37, 23)) < 0.4
+    rgba[filled] = np.concatenate([rng.integers(0, 256, (filled.sum(), 3)), np.full((filled.sum(), 1), 255)], axis=1)
+    y_edges = np.linspace(-1.0, 2.0, 24)
+    for x_edges in (np.linspace(0.5, 2.5, 38), np.sort(rng.uniform(0.5, 2.5, 38))):
+        pasted = PanelTemplate((2.0,), 4.2, (x_edges[0], x_edges[-1]), "f")
+        (ax,) = pasted.fresh()
+        pasted.paste(ax, x_edges, y_edges, rgba)
+        ours = pasted.render().copy()
+        drawn = PanelTemplate((2.0,), 4.2, (x_edges[0], x_edges[-1]), "f")
+        (ax,) = drawn.fresh()
+        ax.pcolormesh(x_edges, y_edges, rgba.transpose(1, 0, 2), shading="flat")
+        ax.set_ylim(y_edges[0], y_edges[-1])
+        theirs = drawn.render()
+        (x0, y0), (x1, y1) = ax.bbox.get_points()
+        height = ours.shape[0]
+        inside = (slice(int(height - y1) + 3, int(height - y0) - 3), slice(int(x0) + 3, int(x1) - 3))
+        same = np.all(ours[inside] == theirs[inside], axis=-1)
+        assert same.mean() > 0.99  # 1.0 here: a flipped axis gives 0.37

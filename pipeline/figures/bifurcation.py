@@ -18,7 +18,7 @@ from matplotlib.colors import ListedColormap
 
 from pipeline.config import PlotConfig
 from pipeline.figures.metrics import MetricArrays, metric_panels
-from pipeline.figures.panels import MotionColours, axis_label, frequency_edges, grid_shape, panel_title, uniform
+from pipeline.figures.panels import MotionColours, axis_label, frequency_edges, grid_shape, panel_title
 from pipeline.figures.tiles import PanelTemplate, TiledImage
 from pipeline.plan import StudyPlan
 from pipeline.views import frequency_axis, grid_panels
@@ -87,7 +87,7 @@ class BifurcationFigures:
             index = self.panels[i]
             selection = dict(zip(self.dims, index))
             (ax,) = self.diagram.fresh()
-            shown |= bifurcation_panel(ax, self.x.isel(selection).transpose(self.faxis.name, "sample"),
+            shown |= bifurcation_panel(self.diagram, ax, self.x.isel(selection).transpose(self.faxis.name, "sample"),
                                        self.faxis.name, self.edges_f, self.f_bin, self.plots.x_bins, self.colours,
                                        selection, self.pooled)
             ax.set_title(panel_title(self.ds, self.dims, index, self.plan), fontsize=8)
@@ -146,9 +146,10 @@ def bifurcation_figures(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out:
     return figures.save(figures.draw(range(len(figures.panels)))) if figures.panels else []
 
 
-def bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, f_bin: np.ndarray, x_bins: int,
+def bifurcation_panel(template: PanelTemplate, ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, f_bin: np.ndarray, x_bins: int,
                       colours: MotionColours, selection: dict, pooled: tuple[str, ...] = ()) -> set[int]:
-    """A 2-D histogram of one panel's samples (frequency x value), drawn as one image; with motion
+    """A 2-D histogram of one panel's samples (frequency x value), drawn as one image on ``ax`` of
+    ``template``; with motion
     types in the store each frequency bin takes the colour of its points' (majority) motion type,
     the points of the ``pooled`` axes included. Returns the colour codes drawn."""
     # read once when small enough to hold (a panel of 1,000 samples at 161 frequencies is 1.3 MB)
@@ -175,7 +176,7 @@ def bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, f
         hist += np.bincount(rows * x_bins + x_bin, minlength=hist.size)
     hist = hist.reshape(edges_f.size - 1, x_bins)
     if not colours.classified:
-        _image(ax, edges_f, edges_x, _density_rgba(hist))
+        template.paste(ax, edges_f, edges_x, _density_rgba(hist))
         return set()
     codes = colours.codes(selection, order=(fdim, *pooled))
     codes = codes.reshape(codes.shape[0], -1)
@@ -193,7 +194,7 @@ def bifurcation_panel(ax, panel: xr.DataArray, fdim: str, edges_f: np.ndarray, f
             rgba[bins_of_code] = _density_rgba(hist[bins_of_code], colours.ramp(code))
             drawn.add(int(code))
     if drawn:
-        _image(ax, edges_f, edges_x, rgba)
+        template.paste(ax, edges_f, edges_x, rgba)
     return drawn
 
 
@@ -220,15 +221,3 @@ def _density_rgba(hist: np.ndarray, cmap=_DENSITY) -> np.ndarray:
     rgba = cmap(np.log10(np.maximum(hist, 1)) / np.log10(max(hist.max(), 2)), bytes=True)
     rgba[hist == 0] = 0
     return rgba
-
-
-def _image(ax, edges_f: np.ndarray, edges_x: np.ndarray, rgba: np.ndarray) -> None:
-    """One raster per panel (frequency bins across, x bins up), whatever the number of samples or
-    motion types in it."""
-    upright = rgba.transpose(1, 0, 2)
-    if uniform(edges_f):
-        ax.imshow(upright, origin="lower", aspect="auto", interpolation="nearest",
-                  extent=(edges_f[0], edges_f[-1], edges_x[0], edges_x[-1]))
-    else:
-        ax.pcolormesh(edges_f, edges_x, upright, rasterized=True, shading="flat")
-

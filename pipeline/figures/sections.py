@@ -41,7 +41,7 @@ def sections_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
         selection = dict(zip(dims, index))
         for col, (label, values) in enumerate(columns):
             (ax,) = template.fresh()
-            shown |= bifurcation_panel(ax, values.isel(selection).transpose(faxis.name, "sample"), faxis.name,
+            shown |= bifurcation_panel(template, ax, values.isel(selection).transpose(faxis.name, "sample"), faxis.name,
                                        edges_f, f_bin, plots.x_bins, colours, selection)
             ax.set_title(label if not dims else f"{label}\n{panel_title(ds, dims, index, plan)}", fontsize=8)
             image.place(row * len(columns) + col, template.render())

@@ -80,6 +80,7 @@ class PanelTemplate:
         if xlabel:
             self.axes[-1].set_xlabel(xlabel, fontsize=8)
         self.shape = self.figure.canvas.get_width_height()[::-1]
+        self._pasted = []
         # what the panels share, drawn once: the frequency axes (the y axes differ from panel to panel)
         for ax in self.axes:
             ax.yaxis.set_visible(False)
@@ -90,6 +91,7 @@ class PanelTemplate:
 
     def fresh(self) -> list:
         """The axes without the previous panel's data, titles, legends and y limits."""
+        self._pasted = []
         for ax in self.axes:
             for artist in [*ax.images, *ax.lines, *ax.collections, *ax.patches, *ax.texts]:
                 artist.remove()
@@ -100,11 +102,36 @@ class PanelTemplate:
             ax.set_autoscaley_on(True)
         return self.axes
 
+    def paste(self, ax, x_edges: np.ndarray, y_edges: np.ndarray, rgba: np.ndarray) -> None:
+        """An image of bins (``rgba[i, j]``: x bin ``i``, y bin ``j``, each opaque or transparent)
+        filling the limits of ``ax``, which it sets: drawn by :meth:`render` as pixels, each the
+        colour of the bin under its centre, under the axes' artists. An image drawn by matplotlib is
+        resampled through floats, 11 ms for a panel, most of a panel's drawing."""
+        ax.set_xlim(x_edges[0], x_edges[-1])
+        ax.set_ylim(y_edges[0], y_edges[-1])
+        self._pasted.append((ax, x_edges, y_edges, rgba))
+
+    def _paint_pasted(self, pixels: np.ndarray) -> None:
+        height = pixels.shape[0]
+        for ax, x_edges, y_edges, rgba in self._pasted:
+            (x0, y0), (x1, y1) = ax.bbox.get_points()
+            columns = np.arange(math.ceil(x0), math.floor(x1))
+            rows = np.arange(math.ceil(height - y1), math.floor(height - y0))  # from the top, as stored
+            x = x_edges[0] + (columns + 0.5 - x0) / (x1 - x0) * (x_edges[-1] - x_edges[0])
+            y = y_edges[0] + (height - rows - 0.5 - y0) / (y1 - y0) * (y_edges[-1] - y_edges[0])
+            i = np.clip(np.searchsorted(x_edges, x, side="right") - 1, 0, rgba.shape[0] - 1)
+            j = np.clip(np.searchsorted(y_edges, y, side="right") - 1, 0, rgba.shape[1] - 1)
+            bins = rgba[i[None, :], j[:, None]]
+            region = pixels[rows[0]:rows[-1] + 1, columns[0]:columns[-1] + 1]
+            opaque = bins[..., 3] > 0
+            region[opaque] = bins[opaque]
+
     def render(self) -> np.ndarray:
         """The panel's RGBA pixels: its own artists drawn over what the panels share (a view of the
         canvas, valid until the next render)."""
         canvas = self.figure.canvas
         canvas.restore_region(self._shared)
+        self._paint_pasted(np.asarray(canvas.buffer_rgba()))
         renderer = canvas.get_renderer()
         for ax in self.axes:
             ax.get_ylim()  # settles the autoscaled limits, which drawing the axes would have done

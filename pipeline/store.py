@@ -31,6 +31,7 @@ from dataclasses import replace
 from numbers import Number
 from pathlib import Path
 
+import dask.array as da
 import numpy as np
 import xarray as xr
 import zarr
@@ -121,10 +122,6 @@ def _grid_coords(plan: StudyPlan) -> dict:
 
 def build_template(plan: StudyPlan) -> xr.Dataset:
     """The empty dataset every chunk fills: coordinates, attrs and lazily-filled variables."""
-    # imported here: the figure stage's processes import this module but make no template, and
-    # dask.array is half a second of their start-up
-    import dask.array as da
-
     grid, solver, model = plan.grid, plan.solver, plan.model
     dims, shape, chunks = grid.dims, grid.shape, grid.chunk_shape
     kept, n_state = solver.kept_periods, len(model.states)
@@ -314,8 +311,6 @@ def _series_template(plan: StudyPlan):
     n_samples = plan.solver.kept_periods * plan.solver.steps_per_period
     n_state = len(plan.model.states)
     n_series = len(plan.series_points)
-    import dask.array as da  # see build_template
-
     data = da.full((n_series, n_samples, n_state), np.nan, chunks=(1, n_samples, n_state))
     phase = np.arange(n_samples) / plan.solver.steps_per_period
     coords = {"series_point": ("series_point", np.arange(n_series), {"long_name": "time-series point index"}),

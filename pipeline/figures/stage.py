@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import threading
+from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -104,18 +106,32 @@ def _save_panelled(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, n
     return _panelled(store, plan, plots, out, name).save(shown, [image])
 
 
-def _share_out(pool: ProcessPoolExecutor, calls: list[tuple]) -> list:
-    """The results of ``calls`` (function, arguments...), computed by the pool's processes from the
-    first call on and by this process from the last one back, each call once."""
-    futures = [pool.submit(*call) for call in calls]
-    results = [None] * len(calls)
-    for k in reversed(range(len(calls))):
-        if futures[k].cancel():  # not started by the pool yet: this process takes it
-            results[k] = calls[k][0](*calls[k][1:])
-    for k, future in enumerate(futures):
-        if not future.cancelled():
-            results[k] = future.result()
-    return results
+def _share_out(pool: ProcessPoolExecutor, workers: int, calls: list[tuple]) -> list:
+    """The results of ``calls`` (function, arguments...), each computed once: by the pool's
+    ``workers`` processes from the first call on, one call each at a time (a finished call hands its
+    process the next), and by this process from the last one back."""
+    queue, futures, lock = deque(enumerate(calls)), {}, threading.Lock()
+
+    def feed(_=None) -> None:
+        with lock:
+            if queue:
+                k, call = queue.popleft()
+                futures[k] = pool.submit(*call)
+                futures[k].add_done_callback(feed)
+
+    for _ in range(workers):
+        feed()
+    results = {}
+    while True:
+        with lock:
+            if not queue:
+                break
+            k, call = queue.pop()
+        results[k] = call[0](*call[1:])
+    with lock:
+        submitted = dict(futures)
+    results.update((k, future.result()) for k, future in submitted.items())
+    return [results[k] for k in range(len(calls))]
 
 
 def _draw_in_parallel(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, names: list[str],
@@ -125,38 +141,41 @@ def _draw_in_parallel(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path
     outputs' figures written from their pixel files."""
     panelled = [name for name in names if name in _PANELLED]
     args = (store, plan, plots, out)
-    try:
-        for name in panelled:  # their pixel files made here, before any process draws into them
-            _opened[(str(store), name)] = _PANELLED[name](_open(store), plan, plots, out, files=True, create=True)
-        slices = []
-        for name in panelled:
-            n = len(_opened[(str(store), name)].panels)
-            step = max(1, math.ceil(n / (SLICES_PER_PROCESS * processes)))
-            slices += [(name, range(a, min(a + step, n))) for a in range(0, n, step)]
-        whole = sorted((name for name in names if name not in _PANELLED),
-                       key=lambda name: (_READ_EVERY_SAMPLE + (name,)).index(name))
-        # spawned, not forked: the caller may hold threads (Dask's, zarr's) that a fork would copy mid-state
-        with ProcessPoolExecutor(processes - 1, mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=_worker_start,
-                                 initargs=(max(1, (os.cpu_count() or 1) // processes),)) as pool:
-            results = _share_out(pool, [(_draw_panels, *args, name, panels) for name, panels in slices]
+    # spawned, not forked: the caller may hold threads (Dask's, zarr's) that a fork would copy mid-state
+    with ProcessPoolExecutor(processes - 1, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_start,
+                             initargs=(max(1, (os.cpu_count() or 1) // processes),)) as pool:
+        # the processes start now (2-3 s of imports) while this one makes the pixel files
+        for _ in range(processes - 1):
+            pool.submit(_worker_start, max(1, (os.cpu_count() or 1) // processes))
+        try:
+            for name in panelled:  # their pixel files made here, before any process draws into them
+                _opened[(str(store), name)] = _PANELLED[name](_open(store), plan, plots, out, files=True, create=True)
+            slices = []
+            for name in panelled:
+                n = len(_opened[(str(store), name)].panels)
+                step = max(1, math.ceil(n / (SLICES_PER_PROCESS * processes)))
+                slices += [(name, range(a, min(a + step, n))) for a in range(0, n, step)]
+            whole = sorted((name for name in names if name not in _PANELLED),
+                           key=lambda name: (_READ_EVERY_SAMPLE + (name,)).index(name))
+            results = _share_out(pool, processes - 1, [(_draw_panels, *args, name, panels) for name, panels in slices]
                                  + [(_draw, *args, [name]) for name in whole])
             shown = {name: set() for name in panelled}
             for (name, _), codes in zip(slices, results):
                 shown[name] |= codes
             images = [(name, image) for name in panelled for image in _opened[(str(store), name)].images]
-            saved = _share_out(pool, [(_save_panelled, *args, name, image, shown[name]) for name, image in images])
-        made = dict(zip(whole, results[len(slices):]))
-        for name in panelled:
-            made[name] = [p for (owner, _), paths in zip(images, saved) if owner == name for p in paths]
-        return made
-    finally:
-        for name in panelled:
-            figures = _opened.pop((str(store), name), None)
-            if figures is not None:
-                figures.ds.close()
-                for image in figures.images.values():
-                    image.discard()
+            saved = _share_out(pool, processes - 1, [(_save_panelled, *args, name, image, shown[name])
+                                                     for name, image in images])
+        finally:
+            for name in panelled:
+                figures = _opened.pop((str(store), name), None)
+                if figures is not None:
+                    figures.ds.close()
+                    for image in figures.images.values():
+                        image.discard()
+    made = dict(zip(whole, results[len(slices):]))
+    for name in panelled:
+        made[name] = [p for (owner, _), paths in zip(images, saved) if owner == name for p in paths]
+    return made
 
 
 def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig, processes: int | None = None) -> list[Path]:

@@ -154,11 +154,12 @@ class TiledImage:
         shape = (self.rows * self.tile_height, cols * self.tile_width, 4)
         self.file = file
         if file is None:
-            self.pixels = np.full(shape, 255, dtype=np.uint8)
+            self.pixels = np.empty(shape, dtype=np.uint8)
         else:
             self.pixels = np.memmap(file, dtype=np.uint8, mode="w+" if create else "r+", shape=shape)
-            if create:
-                self.pixels[:] = 255
+        if create:  # the tiles cover the rest
+            for i in range(n_panels, self.rows * cols):
+                self.place(i, np.full((self.tile_height, self.tile_width, 4), 255, dtype=np.uint8))
 
     def discard(self) -> None:
         """Remove the pixel file (once the figure is written)."""

@@ -49,7 +49,8 @@ def main() -> None:
     grid = " x ".join(f"{a.name} {len(a)}" for a in plan.grid.axes)
     print(f"{args.study}: {grid} = {plan.grid.size:,} points, {plan.solver.kept_periods} kept periods "
           f"({plan.grid.size * plan.solver.kept_periods:,} Poincare samples); "
-          f"make_figures' own choice: {stage.figure_processes(plan)} process(es)")
+          f"make_figures' own choice: {stage.figure_processes(plan, cfg.study.plots)} process(es) "
+          f"(estimated {stage.drawing_seconds(plan, cfg.study.plots):.1f} s in one)")
 
     for name in stage._OUTPUTS:
         start = time.perf_counter()

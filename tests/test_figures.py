@@ -22,7 +22,7 @@ def test_figures_drawn_in_parallel_equal_the_serial_ones(tiny):
                "study.plots.intensity_threshold=1.0")
     path = run_study(cfg)
     plan = create_or_open(path, make_plan(cfg))
-    assert figures.figure_processes(plan) == 1  # a tiny study is drawn where it runs
+    assert figures.figure_processes(plan, cfg.study.plots) == 1  # a tiny study is drawn where it runs
 
     serial = figures.make_figures(path, plan, cfg.study.plots, processes=1)
     drawn = {p.name: pixels(p) if p.suffix == ".png" else p.read_text() for p in serial}

@@ -13,6 +13,6 @@ matplotlib.use("Agg")  # before any family imports pyplot: drawing needs no disp
 
 from pipeline.figures.basins import basins_outputs  # noqa: E402
 from pipeline.figures.continuation import continuation_figure  # noqa: E402
-from pipeline.figures.stage import PARALLEL_FROM_SAMPLES, figure_processes, make_figures  # noqa: E402
+from pipeline.figures.stage import figure_processes, make_figures  # noqa: E402
 
-__all__ = ["make_figures", "figure_processes", "PARALLEL_FROM_SAMPLES", "basins_outputs", "continuation_figure"]
+__all__ = ["make_figures", "figure_processes", "basins_outputs", "continuation_figure"]

@@ -27,6 +27,7 @@ from pipeline.figures.series import cycle_curves_figure, poincare_maps_figure, s
 from pipeline.outputs import record_figures
 from pipeline.plan import StudyPlan
 from pipeline.store import done_mask
+from pipeline.views import frequency_axis
 from pipeline.tables import flash_temperature_table, metrics_summary, motion_summary, points_table, sections_tables
 
 
@@ -52,9 +53,11 @@ _OUTPUTS = {
 _PANELLED = {"bifurcation_figures": BifurcationFigures}
 #: the other outputs that read every Poincare sample: started first when drawn in parallel
 _READ_EVERY_SAMPLE = ("basins_outputs",)
-#: Poincare samples (grid points x kept periods) from which the figures are drawn in parallel;
-#: below it a process's start-up (about 2 s to import matplotlib, xarray and zarr) is not repaid
-PARALLEL_FROM_SAMPLES = 2_000_000
+#: what drawing costs, as measured on a 2-core machine: a panel of the many-panel figures (per
+#: figure), a Poincare sample read and binned, and the start of another drawing process (importing
+#: matplotlib, xarray, zarr and the models, then opening the store): the figures are drawn in
+#: parallel when one process would take more than twice that start
+PANEL_SECONDS, SAMPLE_SECONDS, PROCESS_START_SECONDS = 0.06, 6e-8, 3.0
 #: slices of a panelled output's panels per drawing process: small enough that a process which
 #: starts late (or draws slower panels) leaves little for the others to wait for
 SLICES_PER_PROCESS = 4
@@ -79,10 +82,20 @@ def _worker_start(load_threads: int) -> None:
     bifurcation.LOAD_THREADS = load_threads
 
 
-def figure_processes(plan: StudyPlan) -> int:
-    """How many processes draw the figures: one per core for a study with many samples, else one."""
+def drawing_seconds(plan: StudyPlan, plots: PlotConfig) -> float:
+    """The figure stage's time in one process, estimated from its panels and samples."""
+    faxis = frequency_axis(plan, plots)
+    panels = 0
+    if faxis is not None:
+        pooled = [len(a) for a in plan.grid.axes if a.initial_state is not None and a is not faxis]
+        panels = plan.grid.size // (len(faxis) * math.prod(pooled)) * (1 + plan.analysis.lyapunov)
+    return PANEL_SECONDS * panels + SAMPLE_SECONDS * plan.grid.size * plan.solver.kept_periods
+
+
+def figure_processes(plan: StudyPlan, plots: PlotConfig) -> int:
+    """How many processes draw the figures: one per core where that repays their start, else one."""
     cores = os.cpu_count() or 1
-    return cores if plan.grid.size * plan.solver.kept_periods >= PARALLEL_FROM_SAMPLES else 1
+    return cores if drawing_seconds(plan, plots) > 2 * PROCESS_START_SECONDS else 1
 
 
 #: in each drawing process, the panelled outputs it has opened, by (store, output): their store
@@ -186,7 +199,7 @@ def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig, processes: int
     out = store.parent / "figures"
     out.mkdir(exist_ok=True)
     names = list(_OUTPUTS)
-    processes = figure_processes(plan) if processes is None else processes
+    processes = figure_processes(plan, plots) if processes is None else processes
     if processes > 1:
         drawn = _draw_in_parallel(store, plan, plots, out, names, processes)
         made = [p for name in names for p in drawn[name]]

@@ -95,6 +95,8 @@ def _own_client(cfg: ExecutorConfig):
         cluster.scale(jobs=cfg.jobs)
         client = Client(cluster)
     else:
+        if LOCAL_CLUSTER_DEFAULTS not in dask.config.defaults:
+            dask.config.update_defaults(LOCAL_CLUSTER_DEFAULTS)
         # Dask gives its workers MALLOC_TRIM_THRESHOLD_=65536, which also pins glibc's mmap
         # threshold: every large NumPy temporary of a task is then a fresh mmap, and the
         # integration ran 15 % slower than in the client process (see the README's benchmarks)
@@ -123,6 +125,16 @@ def _own_client(cfg: ExecutorConfig):
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+#: Dask's background work in a local cluster's processes, made less frequent: the statistical
+#: profiler (every 10 ms, for the dashboard's profile page), the event loop's tick (20 ms) and the
+#: memory and system monitors (100 and 500 ms) took 16 % of a core on an idle 2-worker cluster,
+#: 2 % with these. They are defaults: a user's own Dask configuration still sets them.
+LOCAL_CLUSTER_DEFAULTS = {"distributed": {
+    "worker": {"profile": {"enabled": False}, "memory": {"monitor-interval": "1s"}},
+    "admin": {"tick": {"interval": "500ms"}, "system-monitor": {"interval": "2s"}},
+}}
 
 
 def jobqueue_cluster(cfg: ExecutorConfig):

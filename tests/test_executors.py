@@ -52,3 +52,21 @@ def test_a_local_cluster_without_a_dashboard_leaves_port_8787_alone(recwarn):
         assert not [w for w in recwarn if "8787" in str(w.message)]
     finally:
         holder.close()
+
+
+def test_a_local_cluster_runs_dasks_background_work_less_often_unless_configured(monkeypatch):
+    """The local cluster's workers run without the statistical profiler and with slower monitors
+    (pipeline.executor.LOCAL_CLUSTER_DEFAULTS), as defaults: a setting of the user's own Dask
+    configuration is kept."""
+    import dask
+
+    from pipeline.executor import open_client
+
+    def settings():
+        return (dask.config.get("distributed.worker.profile.enabled"),
+                dask.config.get("distributed.worker.memory.monitor-interval"),
+                dask.config.get("distributed.admin.system-monitor.interval"))
+
+    with dask.config.set({"distributed.admin.system-monitor.interval": "3s"}):  # the user's own
+        with open_client(ExecutorConfig(n_workers=1, dashboard_address=None)) as client:
+            assert list(client.run(settings).values()) == [(False, "1s", "3s")]

@@ -26,8 +26,10 @@ from pipeline.views import frequency_axis, grid_panels
 #: threads reading a panel's chunks ahead (fewer in each of several drawing processes: see
 #: pipeline.figures.stage)
 LOAD_THREADS = os.cpu_count() or 1
-#: a panel's samples up to this size are read once for both passes over them (range, histogram)
-HELD_PANEL_BYTES = 256 * 2**20
+#: a panel's samples up to this size are read once for both passes over them (range, histogram);
+#: a larger one is read twice, a chunk at a time, so that the memory a panel takes does not grow
+#: with the frequency axis
+HELD_PANEL_BYTES = 8 * 2**20
 # a single sample must stay visible: the density scale starts at mid-grey
 _DENSITY = ListedColormap(plt.get_cmap("Greys")(np.linspace(0.55, 1.0, 256)))
 

@@ -5,6 +5,7 @@ drawn as the bifurcation diagrams are (pipeline.figures.bifurcation)."""
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -33,13 +34,15 @@ def sections_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
     edges_f = frequency_edges(freq, plots.max_frequency_bins)
     f_bin = np.clip(np.searchsorted(edges_f, freq, side="right") - 1, 0, edges_f.size - 2)
     colours = MotionColours(ds, plan.solver.max_period)
+    # each title to the panel's width (about 14 characters an inch at 8 pt), the grid values under it
+    titles = [textwrap.fill(label, width=46) for label, _ in columns]
     template = PanelTemplate((2.2,), 3.3, (edges_f[0], edges_f[-1]), axis_label(plan, faxis),
-                             title_lines=2 if dims else 1)
+                             title_lines=max(t.count("\n") + 1 for t in titles) + bool(dims))
     image = TiledImage(len(panels) * len(columns), len(columns), [template.shape])
     shown = set()
     for row, index in enumerate(panels):
         selection = dict(zip(dims, index))
-        for col, (label, values) in enumerate(columns):
+        for col, (label, (_, values)) in enumerate(zip(titles, columns)):
             (ax,) = template.fresh()
             shown |= bifurcation_panel(template, ax, values.isel(selection).transpose(faxis.name, "sample"), faxis.name,
                                        edges_f, f_bin, plots.x_bins, colours, selection)

@@ -73,3 +73,27 @@ def test_a_pasted_image_draws_the_pixels_matplotlib_draws(tmp_path):
         inside = (slice(int(height - y1) + 3, int(height - y0) - 3), slice(int(x0) + 3, int(x1) - 3))
         same = np.all(ours[inside] == theirs[inside], axis=-1)
         assert same.mean() > 0.99  # 1.0 here: a flipped axis gives 0.37
+
+
+def test_calls_shared_out_between_a_pool_and_this_process_run_once_each_in_order():
+    """stage._share_out: the pool takes calls from the front, this process from the back; calls
+    that finish at once hand their worker the next one from inside the submitting thread."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    from pipeline.figures.stage import _share_out
+
+    ran, lock = [], threading.Lock()
+
+    def call(k):
+        with lock:
+            ran.append((k, threading.current_thread() is threading.main_thread()))
+        return k * k
+
+    with ThreadPoolExecutor(2) as pool:
+        assert _share_out(pool, 2, [(call, k) for k in range(50)]) == [k * k for k in range(50)]
+    assert sorted(k for k, _ in ran) == list(range(50))
+    assert any(here for _, here in ran) and not all(here for _, here in ran)
+    with ThreadPoolExecutor(1) as pool:
+        pool.shutdown()
+        assert _share_out(pool, 1, [(call, k) for k in range(3)]) == [0, 1, 4]  # all taken here

@@ -11,7 +11,7 @@ import multiprocessing
 import os
 import threading
 from collections import deque
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
 
 import xarray as xr
@@ -119,7 +119,7 @@ def _save_panelled(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path, n
     return _panelled(store, plan, plots, out, name).save(shown, [image])
 
 
-def _share_out(pool: ProcessPoolExecutor, workers: int, calls: list[tuple]) -> list:
+def _share_out(pool: Executor, workers: int, calls: list[tuple]) -> list:
     """The results of ``calls`` (function, arguments...), each computed once: by the pool's
     ``workers`` processes from the first call on, one call each at a time (a finished call hands its
     process the next), and by this process from the last one back."""
@@ -127,10 +127,16 @@ def _share_out(pool: ProcessPoolExecutor, workers: int, calls: list[tuple]) -> l
 
     def feed(_=None) -> None:
         with lock:
-            if queue:
-                k, call = queue.popleft()
-                futures[k] = pool.submit(*call)
-                futures[k].add_done_callback(feed)
+            if not queue:
+                return
+            k, call = queue.popleft()
+            try:
+                futures[k] = future = pool.submit(*call)
+            except RuntimeError:  # the pool is broken or shut down: this process takes the call
+                queue.appendleft((k, call))
+                return
+        # outside the lock: a call already finished runs its callback here and now
+        future.add_done_callback(feed)
 
     for _ in range(workers):
         feed()

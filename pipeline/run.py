@@ -160,6 +160,8 @@ def compute(plan: StudyPlan, path: Path, pending: list[int], code_index: int, lo
     it, so a worker's death does not make the scheduler recompute the chunks that worker finished.
     The run ends by checking that every chunk it was asked for is marked done in the store.
     """
+    from concurrent.futures import CancelledError
+
     from distributed import as_completed
     from tqdm import tqdm
 
@@ -181,12 +183,15 @@ def compute(plan: StudyPlan, path: Path, pending: list[int], code_index: int, lo
         total = plan.grid.n_chunks
         with tqdm(total=total, initial=total - len(pending), unit="chunk", desc=plan.study,
                   disable=not run.progress, smoothing=0.1) as bar:
+            lost = RunFailed(f"lost the Dask scheduler ({watch.where}): chunks finished so far are kept, run the "
+                             "same command again to resume")
             for future in _completed(tasks, watch, submit_more):
                 if future.status == "cancelled":
-                    raise RunFailed(f"lost the Dask scheduler ({watch.where}): chunks finished so far are kept, "
-                                    "run the same command again to resume")
+                    raise lost
                 try:
                     outcome = future.result(timeout=1) if future.status != "error" else future.exception(timeout=1)
+                except CancelledError:  # the scheduler went between the status read and the result
+                    raise lost from None
                 except (TimeoutError, OSError):
                     # its worker died before the result was read (the task is rescheduled) or the
                     # scheduler cannot be reached: wait for it again, within the watch's limits

@@ -117,23 +117,38 @@ def test_an_interrupted_figure_stage_is_redrawn_by_the_next_run(tiny, monkeypatc
     assert (path.parent / "figures" / "series.png").is_file()
 
 
-def test_a_figure_is_whole_or_absent(tiny, monkeypatch):
+@pytest.mark.parametrize("writer", ["savefig", "write_png"])
+def test_a_figure_is_whole_or_absent(tiny, monkeypatch, writer):
+    """A drawing killed while it writes a figure (matplotlib's writer, or the tiled figures' own)
+    leaves the figures written before it whole, and of the one it was writing nothing."""
     from matplotlib.figure import Figure
+    from PIL import Image
+
+    from pipeline.figures import tiles
 
     cfg = tiny("stage=run")
     path = run_study(cfg)
-    original = Figure.savefig
+    owner, name = (Figure, "savefig") if writer == "savefig" else (tiles, "write_png")
+    original = getattr(owner, name)
+    killed = []
 
-    def dies_half_way(self, target, **kwargs):
-        original(self, target, **kwargs)
+    def dies_half_way(*args, **kwargs):
+        original(*args, **kwargs)
+        target = args[1] if writer == "savefig" else args[0]
         with open(target, "r+b") as f:
             f.truncate(100)
+        killed.append(target)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(Figure, "savefig", dies_half_way)
+    monkeypatch.setattr(owner, name, dies_half_way)
     with pytest.raises(KeyboardInterrupt):
         run_study(tiny("stage=plot"))
-    assert not list((path.parent / "figures").iterdir())
+    assert killed
+    left = list((path.parent / "figures").iterdir())
+    assert not [p for p in left if p.name.startswith(".")]  # no partial file
+    for figure in left:
+        with Image.open(figure) as image:
+            image.load()  # decodes to its end: whole
 
 
 def test_plotting_an_incomplete_store_says_so(tiny, caplog):

@@ -79,15 +79,17 @@ def test_calls_shared_out_between_a_pool_and_this_process_run_once_each_in_order
     """stage._share_out: the pool takes calls from the front, this process from the back; calls
     that finish at once hand their worker the next one from inside the submitting thread."""
     import threading
+    import time
     from concurrent.futures import ThreadPoolExecutor
 
     from pipeline.figures.stage import _share_out
 
-    ran, lock = [], threading.Lock()
+    ran, lock, caller = [], threading.Lock(), threading.current_thread()
 
     def call(k):
+        time.sleep(0.002 * (k % 2))  # some calls finish at once, some take a moment
         with lock:
-            ran.append((k, threading.current_thread() is threading.main_thread()))
+            ran.append((k, threading.current_thread() is caller))
         return k * k
 
     with ThreadPoolExecutor(2) as pool:

@@ -15,13 +15,14 @@ from matplotlib.layout_engine import PlaceHolderLayoutEngine
 from matplotlib.patches import Patch
 
 from pipeline.outputs import replacing
+from pipeline.plan import StudyPlan
+from pipeline.views import MotionCategories
 
 try:  # mathtext's own table of TeX names (private: without it the titles keep their math)
     from matplotlib._mathtext_data import tex2uni
 except ImportError:
     tex2uni = {}
-from pipeline.plan import StudyPlan
-from pipeline.views import MotionCategories
+
 
 def axis_label(plan: StudyPlan, axis) -> str:
     if axis.param and axis.param in plan.model.params:

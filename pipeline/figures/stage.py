@@ -160,12 +160,13 @@ def _draw_in_parallel(store: Path, plan: StudyPlan, plots: PlotConfig, out: Path
     outputs' figures written from their pixel files."""
     panelled = [name for name in names if name in _PANELLED]
     args = (store, plan, plots, out)
+    load_threads = max(1, (os.cpu_count() or 1) // processes)
     # spawned, not forked: the caller may hold threads (Dask's, zarr's) that a fork would copy mid-state
     with ProcessPoolExecutor(processes - 1, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_start,
-                             initargs=(max(1, (os.cpu_count() or 1) // processes),)) as pool:
+                             initargs=(load_threads,)) as pool:
         # the processes start now (2-3 s of imports) while this one makes the pixel files
         for _ in range(processes - 1):
-            pool.submit(_worker_start, max(1, (os.cpu_count() or 1) // processes))
+            pool.submit(_worker_start, load_threads)
         try:
             for name in panelled:  # their pixel files made here, before any process draws into them
                 _opened[(str(store), name)] = _PANELLED[name](_open(store), plan, plots, out, files=True, create=True)

@@ -16,6 +16,7 @@ import re
 import shutil
 import typing
 from dataclasses import dataclass, field
+from numbers import Number
 from pathlib import Path
 from typing import Any, Optional
 
@@ -155,6 +156,23 @@ class TransientConfig:
 
 
 @dataclass
+class RefineConfig:
+    """Adaptive refinement after the base grid (pipeline/refine.py): along ``axis``, for every
+    combination of the other axes, each interval whose end points differ by one of ``criteria``
+    (detected period, motion type, impact class tsi) or by more than ``jumps[name]`` in a stored
+    quantity is bisected, level by level, while it is at least twice ``min_spacing`` wide (default:
+    the axis' smallest spacing / 2^max_level), up to ``max_level`` levels and ``max_points``
+    refined points in all. No axis: off."""
+
+    axis: Optional[str] = None
+    criteria: list[str] = field(default_factory=lambda: ["period"])
+    jumps: dict[str, float] = field(default_factory=dict)
+    max_level: int = 4
+    min_spacing: Optional[float] = None
+    max_points: int = 1000
+
+
+@dataclass
 class StudyConfig:
     name: str = "quickstart"
     description: str = ""
@@ -178,6 +196,7 @@ class StudyConfig:
     # mesh declares one (Contact.flash) and a gear entry (gear=<name>, conf/gear/) for its scales
     flash_temperature: bool = False
     thermal: ThermalConfig = field(default_factory=ThermalConfig)
+    refine: RefineConfig = field(default_factory=RefineConfig)
 
 
 @dataclass
@@ -389,6 +408,7 @@ def validate_settings(cfg: Config) -> None:
     _check_int(cfg.chunk_points, "chunk_points", 1)
     validate_analysis(cfg)
     validate_continuation(cfg)
+    validate_refine(cfg.study.refine)
     variables = ("poincare", "local_maxima")
     if cfg.study.plots.bifurcation_variable not in variables:
         raise ConfigError(f"study.plots.bifurcation_variable = {cfg.study.plots.bifurcation_variable!r} is not "
@@ -465,6 +485,31 @@ def validate_continuation(cfg: Config) -> None:
     if not c.min_step <= c.step <= c.max_step:
         raise ConfigError(f"{key}.step = {c.step} is not allowed: min_step <= step <= max_step "
                           f"({c.min_step:g}, {c.max_step:g})")
+
+
+#: what study.refine.criteria may name: the class a point's stored records put it in
+REFINE_CRITERIA = ("period", "motion", "tsi")
+
+
+def validate_refine(r: RefineConfig) -> None:
+    """The model-free refinement settings (those that need the grid and the store: pipeline.refine)."""
+    if r.axis is None:
+        return
+    key = "study.refine"
+    for i, name in enumerate(r.criteria):
+        if name not in REFINE_CRITERIA:
+            raise ConfigError(f"{key}.criteria[{i}] = {name!r} is not allowed: one of {', '.join(REFINE_CRITERIA)} "
+                              f"(a stored quantity's jump: {key}.jumps.<name>: tolerance)")
+    if not r.criteria and not r.jumps:
+        raise ConfigError(f"{key}.criteria is empty and {key}.jumps too: allowed at least one criterion")
+    for name, tolerance in r.jumps.items():
+        if isinstance(tolerance, bool) or not isinstance(tolerance, Number) or not (math.isfinite(tolerance)
+                                                                                    and tolerance > 0):
+            raise ConfigError(f"{key}.jumps.{name} = {tolerance!r} is out of range: allowed a finite number > 0")
+    _check_int(r.max_level, f"{key}.max_level", 1, 30)
+    _check_int(r.max_points, f"{key}.max_points", 1)
+    if r.min_spacing is not None and not (math.isfinite(r.min_spacing) and r.min_spacing > 0):
+        raise ConfigError(f"{key}.min_spacing = {r.min_spacing} is out of range: allowed a finite number > 0")
 
 
 def store_path(cfg: Config) -> Path:

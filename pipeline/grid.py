@@ -39,6 +39,13 @@ class Axis:
     param: str | None = None
     cases: dict[str, dict[str, Any]] | None = None
     long_name: str | None = None  # for the store coordinate, where the axis is not a parameter
+    # an axis of points of another grid (a refinement level, pipeline/refine.py), whose cases bundle
+    # each point's parameters: per axis of that grid its coordinate (values, attrs), the initial-state
+    # components its initial-state axes set, and, in a continued sweep, the whole state each point
+    # starts from in place of the model's start (the state its neighbour's records end in)
+    labels: dict[str, tuple[tuple, dict]] | None = None
+    initial_components: dict[str, tuple[float, ...]] | None = None
+    start_states: tuple[tuple[float, ...], ...] | None = None
 
     @property
     def initial_state(self) -> str | None:
@@ -139,7 +146,17 @@ class Grid:
         for dim, (axis, sl) in enumerate(zip(self.axes, region)):
             if axis.initial_state is not None:
                 states[state_names.index(axis.initial_state)] = _per_lane(list(axis.values[sl]), dim, shape)
+            for state, values in (axis.initial_components or {}).items():
+                states[state_names.index(state)] = _per_lane(list(values[sl]), dim, shape)
+            if axis.start_states is not None:
+                for k in range(len(state_names)):
+                    states[k] = _per_lane([point[k] for point in axis.start_states[sl]], dim, shape)
         return states
+
+    @property
+    def starts_given(self) -> bool:
+        """Whether :meth:`initial_states` gives whole states that the model's start must not replace."""
+        return any(axis.start_states is not None for axis in self.axes)
 
     def sweep_order(self, region: tuple[slice, ...]) -> np.ndarray:
         """``(steps, lines)`` flat indices (C order of ``region``) of the point each line integrates

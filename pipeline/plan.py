@@ -25,8 +25,8 @@ from gearmodels.models.base import ModelError
 from gearmodels.solvers import get_solver, selected_settings
 from gearmodels.thermal import Coupling
 from gearmodels.params import ParameterError
-from pipeline.config import (AnalysisConfig, Config, ConfigError, ContinuationConfig, SolverConfig, ThermalConfig,
-                             TransientConfig, validate_settings)
+from pipeline.config import (AnalysisConfig, Config, ConfigError, ContinuationConfig, RefineConfig, SolverConfig,
+                             ThermalConfig, TransientConfig, validate_settings)
 from pipeline.grid import Grid, auto_chunk_shape, axis_length, build_grid
 
 #: config sections the hash covers: physics, grid and numerics; not executor, chunking or paths
@@ -66,6 +66,8 @@ class StudyPlan:
     thermal: ThermalConfig = field(default_factory=ThermalConfig)
     # study.transient: records of the response from t = 0 at the series points
     transient: TransientConfig = field(default_factory=TransientConfig)
+    # study.refine: outside the config hash; the refined points are stored with hashes of their own
+    refine: RefineConfig = field(default_factory=RefineConfig)
 
     @cached_property
     def spectrum_bins(self) -> int:
@@ -234,7 +236,7 @@ def make_plan(cfg: Config) -> StudyPlan:
                      basin_axes=basins, analysis=cfg.analysis, table_points=table_points,
                      continuation=cfg.study.continuation, model_module=model_module(model.name),
                      metrics=cfg.study.metrics, flash=cfg.study.flash_temperature, thermal=cfg.study.thermal,
-                     transient=cfg.study.transient)
+                     transient=cfg.study.transient, refine=cfg.study.refine)
 
 
 #: the most grid points study.series_every_point stores a time series of

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import time
 from dataclasses import dataclass
@@ -17,6 +18,7 @@ from pipeline.executor import check_executor, open_client
 from pipeline.lock import StoreLock, store_lock
 from pipeline.outputs import figures_current, forget_figures
 from pipeline.plan import StudyPlan, grid_points, make_plan, store_bytes
+from pipeline.refine import check_refine, check_stored_levels, level_path, prepare_level, stored_level_plan, stored_levels
 from pipeline.fingerprint import code_fingerprint
 from pipeline.repair import repair_store, unmark_missing
 from pipeline.report import REPORT, rebuild_report, write_report
@@ -71,6 +73,9 @@ def prepare(cfg: Config, client=None) -> tuple[StudyPlan, Path]:
         check_store_writable(path, cfg.stage)
     plan = make_plan(cfg)
     check_continuation(plan)
+    check_refine(plan)
+    if path.exists():
+        check_stored_levels(plan, path)
     if cfg.stage in ("plot", "report", "explore", "verify", "continuation"):
         return plan, path
     workers = (cfg.executor.n_workers or psutil.cpu_count()) * cfg.executor.threads_per_worker
@@ -106,20 +111,20 @@ def run_study(cfg: Config, client=None) -> Path:
         return path
     if run.stage in ("all", "run", "repair"):
         existed = path.exists()
-        with store_lock(path) as lock:
+        with store_lock(path) as lock, contextlib.ExitStack() as cluster:
             plan = create_or_open(path, plan)
             lock.check()
-            if run.stage == "repair":
-                if repair_store(path, plan).chunks_to_recompute:
-                    forget_figures(path.parent / "figures")  # they may show what was damaged
-            else:
-                unmark_missing(path, plan)
-            pending = [cid for cid, done in enumerate(done_mask(path)) if not done]
-            log.info("study %s: %d points in %d chunks of %s, %d pending, store %s", plan.study, plan.grid.size,
-                     plan.grid.n_chunks, "x".join(map(str, plan.grid.chunk_shape)), len(pending), path)
-            if pending:
-                code_index = code_index_for_run(path, code_fingerprint(), run.resume_with_changed_code)
-                compute(plan, path, pending, code_index, lock, run, client)
+            opened = []
+
+            def shared_client():
+                # started at the first chunk to compute, then shared by the base grid and every level
+                if not opened:
+                    opened.append(cluster.enter_context(open_client(run.executor, client)))
+                return opened[0]
+
+            pending = compute_pending(plan, path, lock, run, shared_client, path.parent / "figures")
+            if plan.refine.axis is not None:
+                pending += refine(plan, path, lock, run, shared_client)
         if run.stage == "repair":
             check_store(path, plan)
             return path
@@ -150,17 +155,58 @@ def run_study(cfg: Config, client=None) -> Path:
     return path
 
 
+def compute_pending(plan: StudyPlan, path: Path, lock: StoreLock, run: RunSettings, cluster, figures: Path) -> int:
+    """Compute the chunks of the store at ``path`` (the study's, or a refinement level's) that are not
+    done, after repairing it (stage=repair) or unmarking done chunks with missing files; ``cluster()``
+    gives the Dask client, ``figures`` is the study's figures directory. Returns how many chunks it
+    computed."""
+    if run.stage == "repair":
+        if repair_store(path, plan).chunks_to_recompute:
+            forget_figures(figures)  # they may show what was damaged
+    else:
+        unmark_missing(path, plan)
+    pending = [cid for cid, done in enumerate(done_mask(path)) if not done]
+    log.info("study %s: %d points in %d chunks of %s, %d pending, store %s", plan.study, plan.grid.size,
+             plan.grid.n_chunks, "x".join(map(str, plan.grid.chunk_shape)), len(pending), path)
+    if pending:
+        code_index = code_index_for_run(path, code_fingerprint(), run.resume_with_changed_code)
+        compute(plan, path, pending, code_index, lock, run, cluster())
+    return len(pending)
+
+
+def refine(plan: StudyPlan, path: Path, lock: StoreLock, run: RunSettings, cluster) -> int:
+    """study.refine after the base grid: finish the stored levels, then (not in stage=repair) add
+    levels while intervals call for them (pipeline/refine.py). Returns the chunks computed."""
+    computed, refined, level = 0, 0, 1
+    while True:
+        if run.stage == "repair" and level > len(stored_levels(path)):
+            return computed
+        level_plan = prepare_level(plan, path, level, refined)
+        if level_plan is None:
+            log.info("study %s: refinement finished, %d refined point(s) in %d level(s)", plan.study, refined,
+                     level - 1)
+            return computed
+        done_before = computed
+        computed += compute_pending(level_plan, level_path(path, level), lock, run, cluster, path.parent / "figures")
+        if computed > done_before:
+            forget_figures(path.parent / "figures")
+        refined += level_plan.grid.size
+        level += 1
+
+
 def check_store(path: Path, plan: StudyPlan) -> None:
-    """Log what verify finds; raise StoreProblems on damage or an incomplete store."""
-    report = verify_store(path, plan)
-    for line in report.lines():
-        log.info("verify %s: %s", plan.study, line)
-    if report.problems:
-        raise StoreProblems(f"store {path} is damaged ({report.problems} problem(s), listed above): "
-                            "run stage=repair")
-    if report.incomplete:
-        raise StoreProblems(f"store {path} is incomplete ({report.done} of {report.chunks} chunks done): "
-                            "run again to finish")
+    """Log what verify finds of the store and its refinement levels; raise StoreProblems on damage
+    or an incomplete store."""
+    for store, its_plan in [(path, plan)] + [(level, stored_level_plan(plan, level)) for level in stored_levels(path)]:
+        report = verify_store(store, its_plan)
+        for line in report.lines():
+            log.info("verify %s: %s", its_plan.study, line)
+        if report.problems:
+            raise StoreProblems(f"store {store} is damaged ({report.problems} problem(s), listed above): "
+                                "run stage=repair")
+        if report.incomplete:
+            raise StoreProblems(f"store {store} is incomplete ({report.done} of {report.chunks} chunks done): "
+                                "run again to finish")
 
 
 def compute(plan: StudyPlan, path: Path, pending: list[int], code_index: int, lock: StoreLock, run: RunSettings,

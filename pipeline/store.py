@@ -108,7 +108,7 @@ def stored_plan(store: Path):
     return plan, cfg.study.plots
 
 
-def _grid_coords(plan: StudyPlan) -> dict:
+def grid_coords(plan: StudyPlan) -> dict:
     model = plan.model
     coords = {}
     for axis in plan.grid.axes:
@@ -121,6 +121,13 @@ def _grid_coords(plan: StudyPlan) -> dict:
                     decl = model.params[name]
                     coords[name] = (axis.name, np.array(column, dtype=float),
                                     {"long_name": decl.long_name, "units": decl.units})
+            for name, (values, attrs) in (axis.labels or {}).items():
+                numeric = all(isinstance(v, Number) and not isinstance(v, bool) for v in values)
+                coords[name] = (axis.name, np.array(values, dtype=float if numeric else object), attrs)
+            if axis.start_states is not None:
+                coords["start_state"] = ((axis.name, "state"), np.array(axis.start_states, dtype=float),
+                                         {"long_name": "state the point starts from: the last Poincare sample of "
+                                                       "its neighbour in the continued sweep's direction"})
         elif axis.param.startswith("solver."):
             coords[axis.name] = (axis.name, np.array(axis.values), {"long_name": f"solver setting {axis.param}",
                                                                      "units": "1"})
@@ -178,7 +185,7 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
             empty((kept,) + ((solver.local_maxima_per_period,) if listed else ())),
             {"long_name": record.long_name, "units": record.units, "reduction": record.reduction,
              "of": record.of, "comment": "per kept forcing period, accumulated in the step loop"})
-    coords = _grid_coords(plan)
+    coords = grid_coords(plan)
     analysis_variables, analysis_coords = _analysis_template(plan, empty)
     variables.update(analysis_variables)
     coords.update(analysis_coords)

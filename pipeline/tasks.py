@@ -54,8 +54,9 @@ def compute_chunk(plan: StudyPlan, chunk_id: int) -> tuple[dict[str, np.ndarray]
     params = plan.model.with_lanes({**plan.params, **values}, int(np.prod(chunk.shape)))
     # fresh points are one step of every lane; a continued sweep walks whole lines of the chunk
     integrator, settings = solver_settings(solver, plan.metrics, plan.flash)
-    initial = plan.model.starting_states(params, grid.initial_states(chunk.region, plan.initial_state,
-                                                                     plan.model.state_names))
+    initial = grid.initial_states(chunk.region, plan.initial_state, plan.model.state_names)
+    if not grid.starts_given:
+        initial = plan.model.starting_states(params, initial)
     if plan.coupled:
         # each point's delta_T settled first, then the point integrated from where that ended
         settled = settle_bulk_temperature(plan.model, params, solver.steps_per_period, initial,

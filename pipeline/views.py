@@ -18,6 +18,7 @@ from gearmodels.analysis.metrics import TSI_CODES
 from gearmodels.analysis.periodicity import DIVERGED as DIVERGED_PERIOD
 from pipeline.config import PlotConfig
 from pipeline.plan import StudyPlan
+from pipeline.refine import LEVEL_COORD
 
 
 #: the detected period's values that are not a period, as the tables, figures and pages print them
@@ -37,6 +38,25 @@ def frequency_axis(plan: StudyPlan, plots: PlotConfig):
         if (name and axis.name == name) or (not name and axis.param == plan.model.frequency):
             return axis
     return None
+
+
+def nearest_computed(ds: xr.Dataset, selection: dict, order: tuple[str, ...], values: np.ndarray) -> np.ndarray:
+    """``values`` of a panel over ``order`` with, in a refined store's union (pipeline/refine.py),
+    every point not computed for its own combination of the other axes given the value of the
+    nearest point along the refined axis that was: a map's cell then reaches halfway to its
+    computed neighbours, as on a grid. Unchanged without refinement."""
+    axis = ds.attrs.get("refined_axis")
+    if LEVEL_COORD not in ds.coords or axis not in order:
+        return values
+    k = order.index(axis)
+    u = ds[axis].values.astype(float)
+    level = np.moveaxis(ds[LEVEL_COORD].isel(selection).transpose(*order).values, k, -1)
+    filled = np.moveaxis(np.array(values), k, -1)
+    for line in np.ndindex(filled.shape[:-1]):
+        have = np.flatnonzero(level[line] >= 0)
+        if 0 < have.size < u.size:
+            filled[line] = filled[line][have[np.searchsorted((u[have[1:]] + u[have[:-1]]) / 2, u)]]
+    return np.moveaxis(filled, -1, k)
 
 
 def grid_panels(ds: xr.Dataset, plan: StudyPlan, exclude: tuple[str, ...]):

@@ -13,7 +13,7 @@ from matplotlib.colors import BoundaryNorm, ListedColormap
 from pipeline.config import PlotConfig
 from pipeline.figures.panels import MotionColours, axis_label, categorical_map, grid_shape, panel_title, save
 from pipeline.plan import StudyPlan
-from pipeline.views import frequency_axis, grid_panels
+from pipeline.views import frequency_axis, grid_panels, nearest_computed
 
 
 def period_map_figure(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path) -> Path | None:
@@ -75,8 +75,8 @@ def categorical_panels(ds: xr.Dataset, plan: StudyPlan, dims: tuple, panels: lis
     fig, axes = plt.subplots(rows, cols, figsize=(4.8 * cols, 3.4 * rows), squeeze=False, layout="constrained")
     mesh = None
     for ax, index in zip(axes.flat, panels):
-        mesh = categorical_map(ax, ds[xa.name].values, ds[ya.name].values, np.ma.masked_less(codes_of(index), 0),
-                               cmap, norm)
+        codes = nearest_computed(ds, dict(zip(dims, index)), (ya.name, xa.name), codes_of(index))
+        mesh = categorical_map(ax, ds[xa.name].values, ds[ya.name].values, np.ma.masked_less(codes, 0), cmap, norm)
         ax.set_title(panel_title(ds, dims, index, plan), fontsize=8)
         ax.set_xlabel(axis_label(plan, xa), fontsize=8)
         ax.set_ylabel(axis_label(plan, ya), fontsize=8)

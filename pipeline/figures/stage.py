@@ -27,6 +27,7 @@ from pipeline.figures.series import cycle_curves_figure, poincare_maps_figure, s
 from pipeline.figures.transient import bearing_stiffness_figure, transient_figure, transient_spectra_figure
 from pipeline.outputs import record_figures
 from pipeline.plan import StudyPlan
+from pipeline.refine import refined_union, stored_levels, union_plan
 from pipeline.store import done_mask
 from pipeline.views import frequency_axis
 from pipeline.tables import (flash_temperature_table, metrics_summary, motion_summary, points_table, sections_tables,
@@ -70,6 +71,9 @@ SLICES_PER_PROCESS = 4
 
 
 def _open(store: Path) -> xr.Dataset:
+    """The store's dataset, with its refined points where it has any (pipeline.refine)."""
+    if stored_levels(store):
+        return refined_union(store)
     # chunks=None: plain lazy indexing, each read goes straight to zarr without a dask graph
     return xr.open_dataset(store, engine="zarr", chunks=None, cache=False)
 
@@ -211,6 +215,8 @@ def make_figures(store: Path, plan: StudyPlan, plots: PlotConfig, processes: int
     processes draw them."""
     out = store.parent / "figures"
     out.mkdir(exist_ok=True)
+    with _open(store) as ds:
+        plan = union_plan(plan, ds)
     names = list(_OUTPUTS)
     processes = figure_processes(plan, plots) if processes is None else processes
     if processes > 1:

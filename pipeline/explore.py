@@ -23,8 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from gearmodels.analysis.classify import MOTION_CODES, motion_name
-from pipeline.store import open_store, stored_plan
-from pipeline.views import PERIOD_LABELS, frequency_axis
+from pipeline.refine import LEVEL_COORD, refined_union, union_plan
+from pipeline.store import stored_plan
+from pipeline.views import PERIOD_LABELS, frequency_axis, nearest_computed
 
 log = logging.getLogger("pipeline")
 
@@ -48,8 +49,9 @@ class Explorer:
 
         hv.extension("bokeh")
         self.store = Path(store)
-        self.plan, plots = stored_plan(self.store)
-        self.ds = open_store(self.store)
+        plan, plots = stored_plan(self.store)
+        self.ds = refined_union(self.store)
+        self.plan = union_plan(plan, self.ds)
         self.axis = frequency_axis(self.plan, plots) or self.plan.grid.axes[-1]
         self.others = [a for a in self.plan.grid.axes if a.name != self.axis.name]
         self.widgets = {a.name: pn.widgets.Select(label=a.name, options=[_label(v) for v in self.ds[a.name].values])
@@ -82,6 +84,7 @@ class Explorer:
             width=800, height=400, tools=["tap"], title=self._title(selection))
         hv.streams.Tap(source=image, x=None, y=None).add_subscriber(lambda x, y: self.pick(x))
         period = self.ds["period"].isel(selection).load()
+        period = period[self.computed(selection)]
         strip = hv.Curve((period[self.axis.name].values, period.values), self.axis.name, "period").opts(
             width=800, height=150, interpolation="steps-mid")
         panels = image + strip
@@ -98,11 +101,20 @@ class Explorer:
         rows = self.others[0].name
         values = self.ds[name].isel({k: v for k, v in selection.items() if k != rows}).load()
         values = values.transpose(rows, self.axis.name)
+        values = values.copy(data=nearest_computed(self.ds, {k: v for k, v in selection.items() if k != rows},
+                                                   (rows, self.axis.name), values.values))
         labels = [_label(v) for v in values[rows].values]
         return hv.QuadMesh((values[self.axis.name].values, np.arange(len(labels)), values.values),
                            [self.axis.name, rows], name).opts(
             width=800, height=220, cmap="tab20", colorbar=True, clim=(int(values.min()), max(int(values.max()), 1)),
             yticks=list(enumerate(labels)), title=title)
+
+    def computed(self, selection: dict) -> np.ndarray:
+        """Which values of the frequency axis hold a computed point at ``selection`` (in a refined
+        store, the points refined for other combinations of the axes do not)."""
+        if LEVEL_COORD not in self.ds.coords:
+            return np.ones(self.ds.sizes[self.axis.name], dtype=bool)
+        return self.ds[LEVEL_COORD].isel(selection).transpose(self.axis.name).values >= 0
 
     def _title(self, selection: dict) -> str:
         return ", ".join(f"{name} = {self.widgets[name].value}" for name in selection) or self.plan.study
@@ -114,8 +126,10 @@ class Explorer:
             return None
         import holoviews as hv
 
-        coords = self.ds[self.axis.name].values
-        index = {**self.selection(), self.axis.name: int(np.abs(coords - x).argmin())}
+        selection = self.selection()
+        candidates = np.flatnonzero(self.computed(selection))
+        nearest = candidates[np.abs(self.ds[self.axis.name].values[candidates] - x).argmin()]
+        index = {**selection, self.axis.name: int(nearest)}
         point = self.ds.isel(index)
         shown = {name: _label(point[name].values) for name in self.plan.grid.dims}
         scalars = {name: point[name].values for name in _SCALARS if name in self.ds and point[name].ndim <= 1}

@@ -21,6 +21,7 @@ import xarray as xr
 from omegaconf import OmegaConf
 
 from pipeline.outputs import MANIFEST, write_text
+from pipeline.refine import LEVEL_COORD, refined_union
 from pipeline.store import done_mask, stored_plan
 from pipeline.views import period_label
 
@@ -79,10 +80,13 @@ def drawn_outputs(study: Path) -> list[Path]:
 
 
 def _state(ds: xr.Dataset, done: np.ndarray) -> list[list[str]]:
+    computed = ds[LEVEL_COORD].values >= 0 if LEVEL_COORD in ds.coords else np.ones(ds["status"].shape, dtype=bool)
     rows = [["dimensions", ", ".join(f"{d} {n}" for d, n in ds["status"].sizes.items())],
-            ["points", f"{ds['status'].size:,}"], ["chunks done", f"{int(done.sum())} of {done.size}"]]
+            ["points", f"{int(computed.sum()):,}"], ["chunks done", f"{int(done.sum())} of {done.size}"]]
+    if "refinement" in ds.attrs:
+        rows.append(["refinement", ds.attrs["refinement"]])
     if "period" in ds:
-        period = ds["period"].values
+        period = ds["period"].values[computed]
         counts = sorted(zip(*np.unique(period, return_counts=True)))
         rows.append(["detected period", ", ".join(f"{period_label(p)}: {int(n)}" for p, n in counts)])
     return rows
@@ -91,7 +95,7 @@ def _state(ds: xr.Dataset, done: np.ndarray) -> list[list[str]]:
 def write_report(store: Path) -> Path:
     """``report.html`` beside ``store`` from the store and the files drawn from it."""
     store = Path(store)
-    with xr.open_zarr(store) as ds:
+    with refined_union(store) as ds:
         attrs = dict(ds.attrs)
         state = _state(ds, done_mask(store))
     config = attrs.get("config_yaml", "")

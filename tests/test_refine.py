@@ -1,0 +1,176 @@
+"""Adaptive refinement (study.refine, pipeline/refine.py): the refined points are the grid's points at
+their values, every change of the detected period that a uniform grid at the finest spacing resolves
+inside an interval the base grid tells apart is found where that grid puts it, levels resume, and
+bad settings are refused before any work."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from pipeline.config import ConfigError, store_path
+from pipeline.refine import LEVEL_COORD, level_path, refined_union, stored_levels
+from pipeline.run import StoreProblems, prepare, run_study
+from pipeline.store import done_mask, write_counts
+from tests.conftest import ROOT, TINY, make_config, run_cli, wait_until
+
+#: TINY's 2 x 3 x 10 grid refined along the frequency for two levels
+REFINE = ["+study.refine.axis=frequency", "study.refine.max_level=2"]
+#: seed002_periodic_orbits' cascade (chaos, P8, P4, P2, a window, P2, P1) on Omega in [1.44, 1.62] every 0.005
+CASCADE = ["study=seed002_periodic_orbits", "study.continuation.parameter=null", "study.metrics=false",
+           "study.axes.frequency.linspace=[1.44,1.62,37]", "solver.transient_periods=1500", "solver.kept_periods=32",
+           "solver.max_period=8", "progress=false", "executor.n_workers=1", "executor.dashboard_address=null"]
+
+
+def _values_axis(values) -> list[str]:
+    return ["study.axes.frequency.linspace=null", f"+study.axes.frequency.values=[{','.join(repr(float(v)) for v in values)}]"]
+
+
+def test_refined_points_are_the_grid_points_at_their_values(tmp_path):
+    union = refined_union(run_study(make_config(tmp_path / "refined", *TINY, *REFINE, "stage=run"))).load()
+    assert union.sizes["frequency"] > 10 and (union[LEVEL_COORD] == 2).any()
+    # the same study on a grid of every value the union holds, each point computed as a grid point
+    grid = xr.open_zarr(run_study(make_config(tmp_path / "grid", *TINY, "stage=run",
+                                              *_values_axis(union.frequency.values)))).load()
+    assert np.array_equal(grid.frequency.values, union.frequency.values)
+    computed = union[LEVEL_COORD] >= 0
+    for name in ("period", "status", "poincare", "x_max", "x_min"):
+        expected = grid[name].where(computed, union[name])
+        np.testing.assert_array_equal(union[name].values, expected.values, err_msg=name)
+    # the points no level computed for their own row hold the fill of a chunk not computed yet
+    assert (union.period.where(~computed) == -2).sum() == (~computed).sum()
+
+
+def _changes(values: np.ndarray, classes: np.ndarray) -> list[tuple[float, float]]:
+    at = np.flatnonzero(classes[1:] != classes[:-1])
+    return [(values[i], values[i + 1]) for i in at]
+
+
+def test_every_change_alone_in_its_base_interval_is_found_where_a_uniform_grid_puts_it(tmp_path):
+    levels = 2
+    store = run_study(make_config(tmp_path / "refined", *CASCADE, "+study.refine.axis=frequency",
+                                  f"study.refine.max_level={levels}", "stage=run"))
+    union = refined_union(store).load()
+    finest = 0.005 / 2 ** levels
+    uniform = xr.open_zarr(run_study(make_config(tmp_path / "uniform", *CASCADE, "stage=run",
+                                                 "study.axes.frequency.linspace=[1.44,1.62,145]"))).load()
+    found = _changes(union.frequency.values, union.period.values)
+    expected = _changes(uniform.frequency.values, uniform.period.values)
+    base = union.frequency.values[union[LEVEL_COORD].values == 0]
+    per_interval = np.bincount(np.searchsorted(base, [a for a, _ in expected], side="right") - 1,
+                               minlength=base.size - 1)
+    alone = [(a, b) for a, b in expected if per_interval[np.searchsorted(base, a, side="right") - 1] == 1]
+    assert len(alone) >= 3
+    for a, b in alone:  # bisection cannot miss a change that is alone in its interval
+        assert any(abs(a - c) < 1e-9 and abs(b - d) < 1e-9 for c, d in found), (a, b)
+    base_period = union.period.values[union[LEVEL_COORD].values == 0]
+    for k in np.flatnonzero(base_period[1:] != base_period[:-1]):  # and finds one in each interval that differs
+        assert any(base[k] <= c and d <= base[k + 1] for c, d in found), base[k]
+    for c, d in found:  # every change the refinement reports is one of the uniform grid's, at its spacing
+        assert d - c == pytest.approx(finest, rel=1e-6)
+        assert any(abs(a - c) < 1e-9 and abs(b - d) < 1e-9 for a, b in expected), (c, d)
+    # an interval whose end points differ holds a change; one whose end points agree (an isolated
+    # point of another class inside, or a window) is not bisected
+    assert union.sizes["frequency"] < 0.5 * uniform.sizes["frequency"]
+
+
+def test_more_levels_later_keep_the_stored_ones_and_match_a_run_that_asked_at_once(tmp_path):
+    once = refined_union(run_study(make_config(tmp_path / "once", *TINY, *REFINE, "stage=run"))).load()
+    path = run_study(make_config(tmp_path / "later", *TINY, "+study.refine.axis=frequency",
+                                 "study.refine.max_level=1", "stage=run"))
+    assert len(stored_levels(path)) == 1
+    # the refinement settings are outside the config hash: the same store takes another level
+    run_study(make_config(tmp_path / "later", *TINY, *REFINE, "stage=run"))
+    assert len(stored_levels(path)) == 2 and (write_counts(level_path(path, 1)) == 1).all()
+    xr.testing.assert_identical(refined_union(path).load().drop_attrs(), once.drop_attrs())
+
+
+def test_a_client_killed_mid_level_resumes_it_without_recomputing_or_losing_a_point(tmp_path):
+    # one line of the light load, slow chunks of 2 points so that the kill lands inside level 1
+    slow = [*TINY, "~study.axes.load_case", "~study.axes.damping", "study.series=[]", "++model.params.force_ratio=0.5",
+            "++model.params.xi=0.05", "study.axes.frequency.linspace=[0.6,1.8,25]", "solver.transient_periods=60000",
+            "chunk_points=2", "executor.n_workers=2", "+study.refine.axis=frequency", "study.refine.max_level=2"]
+    reference = refined_union(run_study(make_config(tmp_path / "reference", *slow, "stage=run"))).load()
+    args = [*slow, f"results_root={tmp_path / 'killed'}", "stage=run"]
+    path = store_path(make_config(tmp_path / "killed", *slow))
+    level = level_path(path, 1)
+    first = subprocess.Popen([sys.executable, "-m", "pipeline", *args], env={**os.environ, "PYTHONPATH": str(ROOT)},
+                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    wait_until(lambda: (level / "zarr.json").is_file() and done_mask(level).sum() >= 1)
+    first.send_signal(signal.SIGKILL)
+    first.wait()
+    finished = np.flatnonzero(done_mask(level))
+    assert finished.size < done_mask(level).size, "level 1 finished before the client could be killed"
+    rerun = run_cli(*args)
+    assert rerun.returncode == 0, rerun.stderr
+    assert (write_counts(level)[finished] == 1).all() and len(stored_levels(path)) == 2
+    xr.testing.assert_identical(refined_union(path).load().drop_attrs(), reference.drop_attrs())
+
+
+def test_a_continued_sweep_starts_each_refined_point_from_its_neighbour(tmp_path):
+    line = [*TINY, "~study.axes.load_case", "~study.axes.damping", "study.series=[]", "++model.params.force_ratio=0.5",
+            "++model.params.xi=0.05", "study.axes.frequency.linspace=[0.6,1.8,13]", "+study.continued.axis=frequency",
+            "study.continued.direction=down", "+study.refine.axis=frequency", "study.refine.max_level=1"]
+    path = run_study(make_config(tmp_path / "continued", *line, "stage=run"))
+    union = refined_union(path).load()
+    level = xr.open_zarr(level_path(path, 1)).load()
+    assert level.sizes["refined_point"] >= 3
+    for point in range(level.sizes["refined_point"]):
+        omega = float(level.frequency[point])
+        # sweeping down, the neighbour a point continues from is the one above it
+        above = union.sel(frequency=union.frequency[union.frequency > omega][0])
+        np.testing.assert_array_equal(level.start_state[point].values, above.poincare.isel(cycle=-1).values)
+    # and from there it is the fresh point at its frequency started from that state
+    point = 0
+    start = [float(v) for v in level.start_state[point].values]
+    fresh = xr.open_zarr(run_study(make_config(
+        tmp_path / "fresh", *line[:-3], "stage=run", f"study.axes.frequency.linspace=[{float(level.frequency[point])!r},"
+        f"{float(level.frequency[point])!r},1]", f"model.initial_state.x={start[0]!r}",
+        f"model.initial_state.v={start[1]!r}"))).load()
+    np.testing.assert_array_equal(fresh.poincare.isel(frequency=0).values, level.poincare[point].values)
+
+
+def test_verify_names_a_damaged_level_and_repair_recomputes_it(tmp_path):
+    cfg = lambda *extra: make_config(tmp_path, *TINY, *REFINE, *extra)  # noqa: E731
+    path = run_study(cfg("stage=run"))
+    reference = refined_union(path).load()
+    level = level_path(path, 2)
+    shutil.rmtree(level / "x_max" / "c" / "0")
+    with pytest.raises(StoreProblems, match="refine/level_2 is damaged"):
+        run_study(cfg("stage=verify"))
+    run_study(cfg("stage=repair"))
+    assert write_counts(level).tolist()[0] == 2 and len(stored_levels(path)) == 2
+    xr.testing.assert_identical(refined_union(path).load(), reference)
+    run_study(cfg("stage=verify"))
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (["+study.refine.axis=speed"], "study.refine.axis = 'speed' is not a grid axis: allowed a numeric axis "
+                                   "(damping, frequency)"),
+    (["+study.refine.axis=load_case"], "study.refine.axis = 'load_case' is not numeric per point (named cases)"),
+    (["+study.refine.axis=frequency", "+study.refine.min_spacing=1e-17"], "below the float resolution of axis"),
+    (["+study.refine.axis=frequency", "+study.refine.min_spacing=0.1"], "leaves no interval of axis 'frequency'"),
+    (["+study.refine.axis=frequency", "study.refine.criteria=[motion]"],
+     "study.refine.criteria[0] = 'motion' is not computed by this study: it needs analysis.classify = true"),
+    (["+study.refine.axis=frequency", "study.refine.criteria=[tsi]"], "it needs study.metrics = true"),
+    (["+study.refine.axis=frequency", "study.refine.criteria=[chaos]"],
+     "study.refine.criteria[0] = 'chaos' is not allowed: one of period, motion, tsi"),
+    (["+study.refine.axis=frequency", "+study.refine.jumps.lyapunov=0.1"],
+     "study.refine.jumps.lyapunov is not a quantity this study stores per point: allowed"),
+    (["+study.refine.axis=frequency", "+study.refine.jumps.x_max=-1"], "study.refine.jumps.x_max = -1"),
+    (["+study.refine.axis=frequency", "study.refine.max_level=0"], "study.refine.max_level = 0 is out of range"),
+    (["+study.refine.axis=frequency", "study.refine.criteria=[]"], "study.refine.criteria is empty"),
+    (["+study.refine.axis=damping", "+study.continued.axis=frequency"],
+     "study.refine.axis = 'damping' is not the continued sweep's axis 'frequency'"),
+])
+def test_bad_refinement_settings_are_refused_before_any_work(tmp_path, overrides, message):
+    cfg = make_config(tmp_path, *TINY, *overrides)
+    with pytest.raises(ConfigError) as refused:
+        prepare(cfg)
+    assert message in str(refused.value) and "\n" not in str(refused.value)
+    assert not store_path(cfg).exists()

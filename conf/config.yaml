@@ -31,6 +31,10 @@ study:
   # gearmodels/analysis/metrics.py): dlc, dc1, tsi, onsets and impact velocities per flank, static_force
   # and the per-period force_max, force_min, over the dimension contact; true needs a model with contacts
   metrics: false
+  # adaptive refinement after the base grid (README "Adaptive refinement", pipeline/refine.py): off
+  # while study.refine.axis is null; e.g. +study.refine.axis=frequency study.refine.max_level=5
+  refine:
+    axis: null
 
 # per-point nonlinear analyses, off unless a study asks (docs/models.md: "Lyapunov exponents",
 # "Motion classification"); stored as lyapunov, lyapunov_per_period, zero_one_K and motion

@@ -20,19 +20,25 @@ from pipeline.store import done_mask, write_counts
 from tests.conftest import ROOT, TINY, make_config, run_cli, wait_until
 
 #: TINY's 2 x 3 x 10 grid refined along the frequency for two levels
-REFINE = ["+study.refine.axis=frequency", "study.refine.max_level=2"]
+REFINE = ["study.refine.axis=frequency", "study.refine.max_level=2"]
 #: seed002_periodic_orbits' cascade (chaos, P8, P4, P2, a window, P2, P1) on Omega in [1.44, 1.62] every 0.005
 CASCADE = ["study=seed002_periodic_orbits", "study.continuation.parameter=null", "study.metrics=false",
            "study.axes.frequency.linspace=[1.44,1.62,37]", "solver.transient_periods=1500", "solver.kept_periods=32",
            "solver.max_period=8", "progress=false", "executor.n_workers=1", "executor.dashboard_address=null"]
 
 
+@pytest.fixture(scope="module")
+def refined(tmp_path_factory):
+    """A finished TINY study refined for two levels: a reference, never written to."""
+    return run_study(make_config(tmp_path_factory.mktemp("refined"), *TINY, *REFINE, "stage=run"))
+
+
 def _values_axis(values) -> list[str]:
     return ["study.axes.frequency.linspace=null", f"+study.axes.frequency.values=[{','.join(repr(float(v)) for v in values)}]"]
 
 
-def test_refined_points_are_the_grid_points_at_their_values(tmp_path):
-    union = refined_union(run_study(make_config(tmp_path / "refined", *TINY, *REFINE, "stage=run"))).load()
+def test_refined_points_are_the_grid_points_at_their_values(tmp_path, refined):
+    union = refined_union(refined).load()
     assert union.sizes["frequency"] > 10 and (union[LEVEL_COORD] == 2).any()
     # the same study on a grid of every value the union holds, each point computed as a grid point
     grid = xr.open_zarr(run_study(make_config(tmp_path / "grid", *TINY, "stage=run",
@@ -53,7 +59,7 @@ def _changes(values: np.ndarray, classes: np.ndarray) -> list[tuple[float, float
 
 def test_every_change_alone_in_its_base_interval_is_found_where_a_uniform_grid_puts_it(tmp_path):
     levels = 2
-    store = run_study(make_config(tmp_path / "refined", *CASCADE, "+study.refine.axis=frequency",
+    store = run_study(make_config(tmp_path / "refined", *CASCADE, "study.refine.axis=frequency",
                                   f"study.refine.max_level={levels}", "stage=run"))
     union = refined_union(store).load()
     finest = 0.005 / 2 ** levels
@@ -79,9 +85,9 @@ def test_every_change_alone_in_its_base_interval_is_found_where_a_uniform_grid_p
     assert union.sizes["frequency"] < 0.5 * uniform.sizes["frequency"]
 
 
-def test_more_levels_later_keep_the_stored_ones_and_match_a_run_that_asked_at_once(tmp_path):
-    once = refined_union(run_study(make_config(tmp_path / "once", *TINY, *REFINE, "stage=run"))).load()
-    path = run_study(make_config(tmp_path / "later", *TINY, "+study.refine.axis=frequency",
+def test_more_levels_later_keep_the_stored_ones_and_match_a_run_that_asked_at_once(tmp_path, refined):
+    once = refined_union(refined).load()
+    path = run_study(make_config(tmp_path / "later", *TINY, "study.refine.axis=frequency",
                                  "study.refine.max_level=1", "stage=run"))
     assert len(stored_levels(path)) == 1
     # the refinement settings are outside the config hash: the same store takes another level
@@ -91,10 +97,10 @@ def test_more_levels_later_keep_the_stored_ones_and_match_a_run_that_asked_at_on
 
 
 def test_a_client_killed_mid_level_resumes_it_without_recomputing_or_losing_a_point(tmp_path):
-    # one line of the light load, slow chunks of 2 points so that the kill lands inside level 1
+    # one line of the light load, slow chunks of one point each so that the kill lands inside level 1
     slow = [*TINY, "~study.axes.load_case", "~study.axes.damping", "study.series=[]", "++model.params.force_ratio=0.5",
-            "++model.params.xi=0.05", "study.axes.frequency.linspace=[0.6,1.8,25]", "solver.transient_periods=60000",
-            "chunk_points=2", "executor.n_workers=2", "+study.refine.axis=frequency", "study.refine.max_level=2"]
+            "++model.params.xi=0.05", "study.axes.frequency.linspace=[0.6,1.8,13]", "solver.transient_periods=8000",
+            "chunk_points=1", "executor.n_workers=2", "study.refine.axis=frequency", "study.refine.max_level=2"]
     reference = refined_union(run_study(make_config(tmp_path / "reference", *slow, "stage=run"))).load()
     args = [*slow, f"results_root={tmp_path / 'killed'}", "stage=run"]
     path = store_path(make_config(tmp_path / "killed", *slow))
@@ -115,7 +121,7 @@ def test_a_client_killed_mid_level_resumes_it_without_recomputing_or_losing_a_po
 def test_a_continued_sweep_starts_each_refined_point_from_its_neighbour(tmp_path):
     line = [*TINY, "~study.axes.load_case", "~study.axes.damping", "study.series=[]", "++model.params.force_ratio=0.5",
             "++model.params.xi=0.05", "study.axes.frequency.linspace=[0.6,1.8,13]", "+study.continued.axis=frequency",
-            "study.continued.direction=down", "+study.refine.axis=frequency", "study.refine.max_level=1"]
+            "study.continued.direction=down", "study.refine.axis=frequency", "study.refine.max_level=1"]
     path = run_study(make_config(tmp_path / "continued", *line, "stage=run"))
     union = refined_union(path).load()
     level = xr.open_zarr(level_path(path, 1)).load()
@@ -135,10 +141,11 @@ def test_a_continued_sweep_starts_each_refined_point_from_its_neighbour(tmp_path
     np.testing.assert_array_equal(fresh.poincare.isel(frequency=0).values, level.poincare[point].values)
 
 
-def test_verify_names_a_damaged_level_and_repair_recomputes_it(tmp_path):
+def test_verify_names_a_damaged_level_and_repair_recomputes_it(tmp_path, refined):
     cfg = lambda *extra: make_config(tmp_path, *TINY, *REFINE, *extra)  # noqa: E731
-    path = run_study(cfg("stage=run"))
-    reference = refined_union(path).load()
+    path = store_path(cfg())
+    shutil.copytree(refined, path)
+    reference = refined_union(refined).load()
     level = level_path(path, 2)
     shutil.rmtree(level / "x_max" / "c" / "0")
     with pytest.raises(StoreProblems, match="refine/level_2 is damaged"):
@@ -149,23 +156,53 @@ def test_verify_names_a_damaged_level_and_repair_recomputes_it(tmp_path):
     run_study(cfg("stage=verify"))
 
 
+def test_the_figures_the_explorer_and_the_report_show_the_refined_points(tmp_path, refined):
+    from pipeline.explore import Explorer
+
+    union = refined_union(refined).load()
+    study = tmp_path / "quickstart"
+    shutil.copytree(refined.parent, study)
+    store = study / "store.zarr"
+    run_study(make_config(tmp_path, *TINY, *REFINE, "stage=plot"))
+    assert (study / "figures" / "period_map.png").is_file()
+    page = (study / "report.html").read_text()
+    computed = int((union[LEVEL_COORD] >= 0).sum())
+    assert f"<td>{computed:,}</td>" in page and "2 level(s) of adaptive refinement along frequency" in page
+    explorer = Explorer(store)
+    explorer.diagram()
+    # a point of level 2 at the first load case and damping: picked, shown, integrated on demand at its frequency
+    row = union.isel(load_case=0, damping=0)
+    k = int(np.flatnonzero(row[LEVEL_COORD].values == 2)[0])
+    shown = explorer.pick(float(row.frequency[k]))
+    assert float(shown["frequency"]) == pytest.approx(float(row.frequency[k]))
+    assert int(shown["period"].split()[0]) == int(row.period[k])
+    series, source = explorer.series((0, 0, k))
+    assert source == "integrated on demand" and np.array_equal(series[0], row.poincare.isel(frequency=k, cycle=-1))
+    period = int(row.period[k])
+    if period > 0:
+        steps = explorer.plan.solver.steps_per_period
+        np.testing.assert_allclose(series[period * steps], series[0], atol=1e-6)
+    # the period strip leaves out the frequencies refined for other rows only
+    assert explorer.computed({"load_case": 0, "damping": 0}).sum() == int((row[LEVEL_COORD] >= 0).sum())
+
+
 @pytest.mark.parametrize("overrides, message", [
-    (["+study.refine.axis=speed"], "study.refine.axis = 'speed' is not a grid axis: allowed a numeric axis "
+    (["study.refine.axis=speed"], "study.refine.axis = 'speed' is not a grid axis: allowed a numeric axis "
                                    "(damping, frequency)"),
-    (["+study.refine.axis=load_case"], "study.refine.axis = 'load_case' is not numeric per point (named cases)"),
-    (["+study.refine.axis=frequency", "+study.refine.min_spacing=1e-17"], "below the float resolution of axis"),
-    (["+study.refine.axis=frequency", "+study.refine.min_spacing=0.1"], "leaves no interval of axis 'frequency'"),
-    (["+study.refine.axis=frequency", "study.refine.criteria=[motion]"],
+    (["study.refine.axis=load_case"], "study.refine.axis = 'load_case' is not numeric per point (named cases)"),
+    (["study.refine.axis=frequency", "study.refine.min_spacing=1e-17"], "below the float resolution of axis"),
+    (["study.refine.axis=frequency", "study.refine.min_spacing=0.1"], "leaves no interval of axis 'frequency'"),
+    (["study.refine.axis=frequency", "study.refine.criteria=[motion]"],
      "study.refine.criteria[0] = 'motion' is not computed by this study: it needs analysis.classify = true"),
-    (["+study.refine.axis=frequency", "study.refine.criteria=[tsi]"], "it needs study.metrics = true"),
-    (["+study.refine.axis=frequency", "study.refine.criteria=[chaos]"],
+    (["study.refine.axis=frequency", "study.refine.criteria=[tsi]"], "it needs study.metrics = true"),
+    (["study.refine.axis=frequency", "study.refine.criteria=[chaos]"],
      "study.refine.criteria[0] = 'chaos' is not allowed: one of period, motion, tsi"),
-    (["+study.refine.axis=frequency", "+study.refine.jumps.lyapunov=0.1"],
-     "study.refine.jumps.lyapunov is not a quantity this study stores per point: allowed"),
-    (["+study.refine.axis=frequency", "+study.refine.jumps.x_max=-1"], "study.refine.jumps.x_max = -1"),
-    (["+study.refine.axis=frequency", "study.refine.max_level=0"], "study.refine.max_level = 0 is out of range"),
-    (["+study.refine.axis=frequency", "study.refine.criteria=[]"], "study.refine.criteria is empty"),
-    (["+study.refine.axis=damping", "+study.continued.axis=frequency"],
+    (["study.refine.axis=frequency", "+study.refine.jumps.lyapunov=0.1"],
+     "+study.refine.jumps.lyapunov is not a quantity this study stores per point: allowed"),
+    (["study.refine.axis=frequency", "+study.refine.jumps.x_max=-1"], "+study.refine.jumps.x_max = -1"),
+    (["study.refine.axis=frequency", "study.refine.max_level=0"], "study.refine.max_level = 0 is out of range"),
+    (["study.refine.axis=frequency", "study.refine.criteria=[]"], "study.refine.criteria is empty"),
+    (["study.refine.axis=damping", "+study.continued.axis=frequency"],
      "study.refine.axis = 'damping' is not the continued sweep's axis 'frequency'"),
 ])
 def test_bad_refinement_settings_are_refused_before_any_work(tmp_path, overrides, message):

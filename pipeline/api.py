@@ -27,7 +27,7 @@ from typing import Any
 import xarray as xr
 
 from pipeline.config import ConfigError, store_path
-from pipeline.store import open_store
+from pipeline.refine import refined_union
 
 __all__ = ["run", "load", "open_study", "explore", "report", "store_of", "stores", "studies", "ConfigError"]
 
@@ -101,7 +101,7 @@ def run(study: str = "quickstart", overrides: Mapping[str, Any] | Sequence[str] 
     from pipeline.run import run_study
 
     cfg = load(study, overrides, results_root=results_root, executor=executor, stage=stage)
-    return open_store(run_study(cfg, client=client))
+    return refined_union(run_study(cfg, client=client))
 
 
 def store_of(study: str, results_root: str | Path = "results") -> Path:
@@ -123,8 +123,9 @@ def _existing_store(study: str, results_root: str | Path) -> Path:
 
 def open_study(study: str, results_root: str | Path = "results") -> xr.Dataset:
     """The dataset of a study's store, opened lazily (``pipeline.store.open_store``: plain
-    xarray, with CF's typed ``flag_values``)."""
-    return open_store(_existing_store(study, results_root))
+    xarray, with CF's typed ``flag_values``), with its refined points where ``study.refine`` added
+    any (``pipeline.refine.refined_union``: the refined axis the union of every computed value)."""
+    return refined_union(_existing_store(study, results_root))
 
 
 def report(study: str, results_root: str | Path = "results") -> Path:

@@ -7,8 +7,8 @@ and "diverged" another; the motion type; the impact class tsi of any contact; or
 stored quantity beyond its tolerance) is bisected. The midpoints form a *level*, integrated by
 the same kernel as the base grid, as Dask tasks; the next level looks at the union of all points
 again, while an interval is at least twice ``min_spacing`` wide, for at most ``max_level`` levels
-and ``max_points`` refined points in all (beyond the budget, the intervals are taken in turn from
-every combination of the other axes, coarsest position first).
+and ``max_points`` refined points in all (beyond the budget, the widest intervals first, then in
+turn from every combination of the other axes along the refined axis).
 
 Each point starts as its base-grid neighbours did: from the study's initial state, or in a
 continued sweep (which must walk the refined axis) from the state its neighbour in the sweep's
@@ -296,8 +296,8 @@ def next_level(plan: StudyPlan, union: xr.Dataset, level: int, budget: int) -> L
     computed = period != NOT_COMPUTED
     classes = [per_point(name) for name in r.criteria]
     jumps = [(per_point(name, reduce=("cycle", "peak", "event")), tol) for name, tol in r.jumps.items()]
-    widest = 2 * min_spacing(plan) * (1 - _SPACING_SLACK)
-    picked = []  # (rank within its combination, combination, left, right)
+    narrowest = 2 * min_spacing(plan) * (1 - _SPACING_SLACK)
+    picked = []  # (-width in units of the finest interval, rank within its combination, combination, left, right)
     for combo in range(period.shape[0]):
         at = np.flatnonzero(computed[combo])
         left, right = at[:-1], at[1:]
@@ -307,28 +307,29 @@ def next_level(plan: StudyPlan, union: xr.Dataset, level: int, budget: int) -> L
         for values, tol in jumps:
             a, b = values[combo, left], values[combo, right]
             differs |= ((np.isnan(a) != np.isnan(b)) | (np.abs(a - b) > tol)).any(axis=-1)
-        chosen = np.flatnonzero(differs & (u[right] - u[left] >= widest))
-        picked += [(rank, combo, left[k], right[k]) for rank, k in enumerate(chosen)]
-    picked.sort()
+        chosen = np.flatnonzero(differs & (u[right] - u[left] >= narrowest))
+        picked += [(-round((u[right[k]] - u[left[k]]) / narrowest), rank, combo, left[k], right[k])
+                   for rank, k in enumerate(chosen)]
+    picked.sort()  # the widest first (left over by an earlier budget cut), then in turn from every combination
     if len(picked) > budget:
         log.warning("study %s: refinement level %d asks for %d points, %d left of study.refine.max_points = %d: "
                     "%d interval(s) stay unresolved", plan.study, level, len(picked), budget, r.max_points,
                     len(picked) - budget)
         picked = picked[:budget]
-    picked.sort(key=lambda p: p[1:])
+    picked = sorted(p[2:] for p in picked)
     shape = tuple(union.sizes[d] for d in other)
     index = np.full((len(picked), len(grid.dims)), -1, dtype=np.int64)
     if picked:
-        combos = np.unravel_index([p[1] for p in picked], shape) if other else ()
+        combos = np.unravel_index([p[0] for p in picked], shape) if other else ()
         for d, column in zip(other, combos):
             index[:, grid.dims.index(d)] = column
-    values = np.array([(u[p[2]] + u[p[3]]) / 2 for p in picked], dtype=float)
+    values = np.array([(u[left] + u[right]) / 2 for _, left, right in picked], dtype=float)
     starts = _continued_starts(plan, union, order, picked) if grid.continued and picked else None
     return LevelPoints(index, values, starts)
 
 
 def _continued_starts(plan: StudyPlan, union: xr.Dataset, order: list[str], picked: list) -> np.ndarray:
-    """Per picked interval, the state its midpoint starts from in a continued sweep: its neighbour's
+    """Per picked interval (combination, left, right), the state its midpoint starts from in a continued sweep: its neighbour's
     in the sweep's direction, the other neighbour's where that one diverged, else the initial state."""
     grid = plan.grid
     last = union["poincare"].isel(cycle=-1).transpose(*order, "state").values
@@ -338,9 +339,9 @@ def _continued_starts(plan: StudyPlan, union: xr.Dataset, order: list[str], pick
     if grid.direction == "both":
         shape = tuple(union.sizes[d] for d in order[:-1])
         position = order.index(grid.dims[0])
-        directions = [union[grid.dims[0]].values[np.unravel_index(p[1], shape)[position]] for p in picked]
+        directions = [union[grid.dims[0]].values[np.unravel_index(p[0], shape)[position]] for p in picked]
     starts = []
-    for k, (_, combo, left, right) in enumerate(picked):
+    for k, (combo, left, right) in enumerate(picked):
         up = (directions[k] if directions else grid.direction) == "up"
         for neighbour in ((left, right) if up else (right, left)):
             state = last[combo, neighbour]

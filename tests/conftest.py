@@ -39,6 +39,15 @@ def run_cli(*args, cwd=None, timeout=300, pythonpath=()):
                           cwd=cwd or ROOT, env=env, timeout=timeout)
 
 
+def run_cli_killed_when(condition, *args) -> None:
+    """``python -m pipeline <args>`` on this source tree, killed with SIGKILL once ``condition()`` holds."""
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline", *args], env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    wait_until(condition)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+
+
 def run_cli_batch(runs, **kwargs):
     """``run_cli(*args, **kwargs)`` for every ``args`` in ``runs``, as many at once as there are cores:
     each is still a fresh process of its own; only their start-ups (imports, Hydra) overlap."""

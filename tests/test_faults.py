@@ -2,8 +2,6 @@
 
 import os
 import signal
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -13,7 +11,7 @@ from pipeline.config import ExecutorConfig, store_path
 from pipeline.executor import open_client
 from pipeline.run import run_study
 from pipeline.store import done_mask, write_counts
-from tests.conftest import ROOT, SLOW, TINY, run_cli, run_in_thread, wait_until
+from tests.conftest import SLOW, TINY, run_cli, run_cli_killed_when, run_in_thread, wait_until
 from tests.test_pipeline import comparable
 
 
@@ -43,12 +41,7 @@ def test_rerun_after_a_killed_client_resumes_without_recomputing(tiny, tmp_path,
         args = [*TINY, *SLOW, f"results_root={tmp_path / 'killed'}", "executor=distributed",
                 f"executor.address={client.scheduler.address}"]
         path = store_path(tiny(*SLOW, f"results_root={tmp_path / 'killed'}"))
-        env = {**os.environ, "PYTHONPATH": str(ROOT)}
-        first = subprocess.Popen([sys.executable, "-m", "pipeline", *args], env=env, cwd=ROOT,
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        wait_until(lambda: path.exists() and done_mask(path).sum() >= 2)
-        first.send_signal(signal.SIGKILL)
-        first.wait()
+        run_cli_killed_when(lambda: path.exists() and done_mask(path).sum() >= 2, *args)
         finished = np.flatnonzero(done_mask(path))
         assert finished.size < done_mask(path).size, "the sweep finished before the client could be killed"
         # at once, while tasks of the dead client may still run on the workers

@@ -3,11 +3,7 @@ their values, every change of the detected period that a uniform grid at the fin
 inside an interval the base grid tells apart is found where that grid puts it, levels resume, and
 bad settings are refused before any work."""
 
-import os
 import shutil
-import signal
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -17,7 +13,7 @@ from pipeline.config import ConfigError, store_path
 from pipeline.refine import LEVEL_COORD, level_path, refined_union, stored_levels
 from pipeline.run import StoreProblems, prepare, run_study
 from pipeline.store import done_mask, write_counts
-from tests.conftest import ROOT, TINY, make_config, run_cli, wait_until
+from tests.conftest import TINY, make_config, run_cli, run_cli_killed_when
 
 #: TINY's 2 x 3 x 10 grid refined along the frequency for two levels
 REFINE = ["study.refine.axis=frequency", "study.refine.max_level=2"]
@@ -96,6 +92,17 @@ def test_more_levels_later_keep_the_stored_ones_and_match_a_run_that_asked_at_on
     xr.testing.assert_identical(refined_union(path).load().drop_attrs(), once.drop_attrs())
 
 
+def test_the_point_budget_is_shared_out_between_the_combinations_of_the_other_axes(tmp_path, caplog):
+    path = run_study(make_config(tmp_path, *TINY, *REFINE, "study.refine.max_points=5", "stage=run"))
+    [level] = stored_levels(path)
+    points = xr.open_zarr(level)
+    assert points.sizes["refined_point"] == 5 and "interval(s) stay unresolved" in caplog.text
+    # taken in turn: the first interval of each combination with one, before any second one
+    rows = [(str(a), float(b)) for a, b in zip(points.load_case.values, points.damping.values)]
+    counts = sorted(rows.count(row) for row in set(rows))
+    assert counts == [1, 2, 2], rows  # the light load's three rows change period, the heavy load's stay period-1
+
+
 def test_a_client_killed_mid_level_resumes_it_without_recomputing_or_losing_a_point(tmp_path):
     # one line of the light load, slow chunks of one point each so that the kill lands inside level 1
     slow = [*TINY, "~study.axes.load_case", "~study.axes.damping", "study.series=[]", "++model.params.force_ratio=0.5",
@@ -105,11 +112,7 @@ def test_a_client_killed_mid_level_resumes_it_without_recomputing_or_losing_a_po
     args = [*slow, f"results_root={tmp_path / 'killed'}", "stage=run"]
     path = store_path(make_config(tmp_path / "killed", *slow))
     level = level_path(path, 1)
-    first = subprocess.Popen([sys.executable, "-m", "pipeline", *args], env={**os.environ, "PYTHONPATH": str(ROOT)},
-                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    wait_until(lambda: (level / "zarr.json").is_file() and done_mask(level).sum() >= 1)
-    first.send_signal(signal.SIGKILL)
-    first.wait()
+    run_cli_killed_when(lambda: (level / "zarr.json").is_file() and done_mask(level).sum() >= 1, *args)
     finished = np.flatnonzero(done_mask(level))
     assert finished.size < done_mask(level).size, "level 1 finished before the client could be killed"
     rerun = run_cli(*args)

@@ -20,7 +20,8 @@ parameters, with every grid axis as a coordinate along it (``frequency(refined_p
 written as the base grid is (template staged then renamed, region writes, done marks after the
 data, its own code record), so resume, verify and repair work on it unchanged; its points are fixed
 in its template, so a resumed level computes exactly the points it was created with, and its config
-hash is derived from the study's and those points. A level is its own group rather than a slice of
+hash is derived from the study's and those points; the store's consolidated metadata lists it, so
+``xarray.open_zarr(store, group="refine/level_1")`` opens it. A level is its own group rather than a slice of
 one growing array: its size is known only once the previous level is done, and appending to one
 array would put the boundary between two levels inside a zarr chunk that two tasks then write.
 
@@ -48,7 +49,8 @@ from gearmodels.analysis.periodicity import DIVERGED
 from pipeline.config import ConfigError, ContinuationConfig, TransientConfig
 from pipeline.grid import SOLVER_PREFIX, Axis, Grid, auto_chunk_shape
 from pipeline.plan import StudyPlan
-from pipeline.store import NOT_COMPUTED, build_template, create_or_open, grid_coords, open_store
+from pipeline.outputs import write_text
+from pipeline.store import BOOKKEEPING, NOT_COMPUTED, build_template, create_or_open, grid_coords, open_store
 
 log = logging.getLogger("pipeline")
 
@@ -358,7 +360,9 @@ def prepare_level(plan: StudyPlan, store: Path, level: int, refined_so_far: int)
     when the refinement is finished (no interval to bisect, max_level or max_points reached)."""
     path = level_path(store, level)
     if (path / "zarr.json").is_file():
-        return create_or_open(path, stored_level_plan(plan, path))
+        opened = create_or_open(path, stored_level_plan(plan, path))
+        list_level(store, path)  # a run that stopped between making the level and listing it
+        return opened
     budget = plan.refine.max_points - refined_so_far
     if level > plan.refine.max_level or budget <= 0:
         return None
@@ -367,4 +371,29 @@ def prepare_level(plan: StudyPlan, store: Path, level: int, refined_so_far: int)
     if not len(points):
         return None
     zarr.open_group(str(store), mode="r+", zarr_format=3, use_consolidated=False).require_group(REFINED)
-    return create_or_open(path, level_plan(plan, level, points))
+    made = create_or_open(path, level_plan(plan, level, points))
+    list_level(store, path)
+    return made
+
+
+def list_level(store: Path, path: Path) -> None:
+    """Add the level at ``path`` to the consolidated metadata in the store's root ``zarr.json``, so
+    that plain ``xarray.open_zarr(store, group="refine/level_<k>")`` finds it.
+
+    Only added, never rebuilt from what is on disk: a store whose per-array metadata was lost keeps
+    the copy verify and repair restore it from. The level's bookkeeping is left out (its attrs change
+    as it runs; xarray does not read it)."""
+    root = Path(store) / "zarr.json"
+    document = json.loads(root.read_text())
+    listing = document["consolidated_metadata"]["metadata"]
+    group = f"{REFINED}/{path.name}"
+    if group in listing:
+        return
+    empty = {"kind": "inline", "must_understand": False, "metadata": {}}
+    level = json.loads((path / "zarr.json").read_text())
+    added = {REFINED: {**json.loads((Path(store) / REFINED / "zarr.json").read_text()), "consolidated_metadata": empty},
+             group: {**level, "consolidated_metadata": empty}}
+    added.update({f"{group}/{name}": entry for name, entry in level["consolidated_metadata"]["metadata"].items()
+                  if name.split("/")[0] != BOOKKEEPING})
+    listing.update(added)
+    write_text(root, json.dumps(document, indent=2))

@@ -44,6 +44,12 @@ def test_refined_points_are_the_grid_points_at_their_values(tmp_path, refined):
     for name in ("period", "status", "poincare", "x_max", "x_min"):
         expected = grid[name].where(computed, union[name])
         np.testing.assert_array_equal(union[name].values, expected.values, err_msg=name)
+    # plain xarray reads each level from the store, every grid axis a coordinate along its points
+    for k, level in enumerate(stored_levels(refined), 1):
+        points = xr.open_zarr(refined, group=f"refine/level_{k}").load()
+        at = union.sel(load_case=points.load_case, damping=points.damping, frequency=points.frequency)
+        assert (at[LEVEL_COORD] == k).all()
+        np.testing.assert_array_equal(at.poincare.values, points.poincare.values)
     # the points no level computed for their own row hold the fill of a chunk not computed yet
     assert (union.period.where(~computed) == -2).sum() == (~computed).sum()
 

@@ -21,6 +21,7 @@ from pipeline.figures.metrics import MetricArrays, metric_panels
 from pipeline.figures.panels import MotionColours, axis_label, frequency_edges, grid_shape, panel_title
 from pipeline.figures.tiles import PanelTemplate, TiledImage
 from pipeline.plan import StudyPlan
+from pipeline.refine import LEVEL_COORD
 from pipeline.views import frequency_axis, grid_panels
 
 #: threads reading a panel's chunks ahead (fewer in each of several drawing processes: see
@@ -94,6 +95,7 @@ class BifurcationFigures:
                                        selection, self.pooled)
             ax.set_title(panel_title(self.ds, self.dims, index, self.plan), fontsize=8)
             ax.set_ylabel(self.label, fontsize=8)
+            self._mark_refined(ax, selection)
             diagram = self.diagram.render()
             for name, image in self.images.items():
                 if name in self.parts:
@@ -102,6 +104,15 @@ class BifurcationFigures:
                 else:
                     image.place(i, diagram)
         return shown
+
+    def _mark_refined(self, ax, selection: dict) -> None:
+        """Ticks along the bottom of a panel at the points adaptive refinement added (pipeline/refine.py)."""
+        if LEVEL_COORD not in self.ds.coords:
+            return
+        level = self.ds[LEVEL_COORD].isel(selection).transpose(self.faxis.name, ...).values
+        refined = (level.reshape(self.freq.size, -1) > 0).any(axis=1)
+        ax.plot(self.freq[refined], np.zeros(int(refined.sum())), "|", color="tab:red", ms=4, mew=0.6,
+                transform=ax.get_xaxis_transform(), clip_on=False)
 
     def _metric_panels(self, axes: list, selection: dict, legend: bool) -> set[int]:
         metric_panels(*axes, self.metrics, selection, self.faxis.name, self.freq, self.pooled, legend=legend)
@@ -131,6 +142,7 @@ class BifurcationFigures:
             "bifurcation.png": (
                 f"{self.plan.study}: bifurcation diagrams ({self.what}, {self.ds.sizes['cycle']} periods per point"
                 + (", coloured by motion type)" if self.colours.classified else ")")
+                + ("; red ticks: points added by adaptive refinement" if LEVEL_COORD in self.ds.coords else "")
                 + (f"; under each, the {self.metrics.contacts[0]}'s dynamic load coefficient DLC and the "
                    "disengagement duty cycle DC1" + (" of every contact" if len(self.metrics.contacts) > 1 else "")
                    if self.metrics.contacts else "")),

@@ -18,7 +18,7 @@ from gearmodels.analysis.sections import section_labels
 from pipeline.config import ContinuationConfig, PlotConfig
 from pipeline.outputs import write_text
 from pipeline.plan import StudyPlan
-from pipeline.views import (TSI_LABELS, MotionCategories, frequency_axis, grid_panels, metric_contacts,
+from pipeline.views import (TSI_LABELS, MotionCategories, axis_weights, frequency_axis, grid_panels, metric_contacts,
                             period_label)
 
 
@@ -104,9 +104,17 @@ def motion_summary(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Path
     header = list(dims) + [f"share {categories.labels[c]}" for c in present] + [f"chaotic {faxis.name} range"]
     rows = []
     for index, codes in zip(panels, per_panel):
+        weights = axis_weights(ds, dict(zip(dims, index)), faxis.name)
         rows.append([ds[d].values[i] for d, i in zip(dims, index)]
-                    + [float((codes == c).mean()) for c in present] + [_span(freq[codes == chaotic_code])])
+                    + [_share(codes == c, weights) for c in present] + [_span(freq[codes == chaotic_code])])
     return write_table(out, "motion_summary", header, rows)
+
+
+def _share(where: np.ndarray, weights: np.ndarray) -> float:
+    """The share of the bifurcation axis where ``where`` (values along it, then any pooled axes) holds,
+    each value weighted by the span it stands for (views.axis_weights)."""
+    where = where.reshape(weights.size, -1)
+    return float((weights[:, None] * where).sum() / where.shape[1])
 
 
 def _span(values: np.ndarray) -> str:
@@ -144,7 +152,7 @@ def metrics_summary(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
             tsi = tsi.reshape(freq.size, -1)
             rows.append([ds[d].values[i] for d, i in zip(dims, index)] + [contact] + _extremes(dlc) + _extremes(dc1)
                         + [", ".join(TSI_LABELS[c] for c in classes if (tsi == c).any()) or "none"]
-                        + [float((tsi == c).mean()) for c in classes]
+                        + [_share(tsi == c, axis_weights(ds, dict(zip(dims, index)), faxis.name)) for c in classes]
                         + [_span(freq[(tsi == c).any(axis=1)]) for c in classes])
     return write_table(out, "metrics", header, rows)
 

@@ -59,6 +59,26 @@ def nearest_computed(ds: xr.Dataset, selection: dict, order: tuple[str, ...], va
     return np.moveaxis(filled, -1, k)
 
 
+def axis_weights(ds: xr.Dataset, selection: dict, axis: str) -> np.ndarray:
+    """Per value of ``axis`` at ``selection`` (the other axes' indices), the share of the axis its
+    point stands for: equal on a grid; in a refined store's union (pipeline/refine.py) the span
+    halfway to its computed neighbours (the end points' mirrored), 0 where no point was computed,
+    so that a share of points is a share of the axis however densely a region was refined."""
+    u = ds[axis].values.astype(float)
+    if LEVEL_COORD not in ds.coords:
+        return np.full(u.size, 1.0 / u.size)
+    level = ds[LEVEL_COORD].isel(selection).transpose(axis, ...).values.reshape(u.size, -1)
+    have = np.flatnonzero((level >= 0).any(axis=1))
+    weights = np.zeros(u.size)
+    if have.size == 1:
+        weights[have] = 1.0
+    elif have.size:
+        at = u[have]
+        edges = np.concatenate([[1.5 * at[0] - 0.5 * at[1]], (at[1:] + at[:-1]) / 2, [1.5 * at[-1] - 0.5 * at[-2]]])
+        weights[have] = np.diff(edges) / (edges[-1] - edges[0])
+    return weights
+
+
 def grid_panels(ds: xr.Dataset, plan: StudyPlan, exclude: tuple[str, ...]):
     """The grid dimensions other than ``exclude`` and every combination of their indices."""
     dims = tuple(d for d in plan.grid.dims if d not in exclude)

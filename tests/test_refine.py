@@ -220,3 +220,14 @@ def test_bad_refinement_settings_are_refused_before_any_work(tmp_path, overrides
         prepare(cfg)
     assert message in str(refused.value) and "\n" not in str(refused.value)
     assert not store_path(cfg).exists()
+
+
+def test_a_share_of_the_union_is_a_share_of_the_axis_however_densely_refined():
+    from pipeline.views import axis_weights
+
+    union = xr.Dataset(coords={"row": ["refined", "not"], "frequency": [0.0, 1.0, 2.0, 2.5, 3.0, 4.0],
+                               LEVEL_COORD: (("row", "frequency"), [[0, 0, 0, 1, 0, 0], [0, 0, 0, -1, 0, 0]])})
+    np.testing.assert_allclose(axis_weights(union, {"row": 0}, "frequency"), [0.2, 0.2, 0.15, 0.1, 0.15, 0.2])
+    np.testing.assert_allclose(axis_weights(union, {"row": 1}, "frequency"), [0.2, 0.2, 0.2, 0.0, 0.2, 0.2])
+    grid = union.drop_vars(LEVEL_COORD)
+    np.testing.assert_allclose(axis_weights(grid, {"row": 0}, "frequency"), np.full(6, 1 / 6))

@@ -231,3 +231,23 @@ def test_a_share_of_the_union_is_a_share_of_the_axis_however_densely_refined():
     np.testing.assert_allclose(axis_weights(union, {"row": 1}, "frequency"), [0.2, 0.2, 0.2, 0.0, 0.2, 0.2])
     grid = union.drop_vars(LEVEL_COORD)
     np.testing.assert_allclose(axis_weights(grid, {"row": 0}, "frequency"), np.full(6, 1 / 6))
+
+
+def test_a_basin_boundary_is_refined_along_an_initial_state_by_a_jump_of_the_amplitude(tmp_path):
+    # seed 002's coexisting period-1 attractors at Omega = 0.7: the same period, amplitudes apart
+    line = ["study=seed002_sdof_basins", "~study.axes.v0", "study.axes.x0.linspace=[-3,5,9]", "study.metrics=false",
+            "solver.transient_periods=200", "solver.kept_periods=32", "progress=false", "executor.n_workers=1",
+            "executor.dashboard_address=null", "stage=run"]
+    path = run_study(make_config(tmp_path / "refined", *line, "study.refine.axis=x0", "study.refine.criteria=[]",
+                                 "+study.refine.jumps.x_max=0.1", "study.refine.max_level=3"))
+    union = refined_union(path).load()
+    assert (union[LEVEL_COORD] == 3).any()
+    amplitude = union.x_max.max("cycle").values
+    jumps = np.flatnonzero(np.abs(np.diff(amplitude)) > 0.1)
+    assert jumps.size and np.allclose(np.diff(union.x0.values)[jumps], 1.0 / 8)
+    # each refined initial state integrated as a grid point of that initial state
+    refined_x0 = union.x0.values[union[LEVEL_COORD].values > 0]
+    grid = xr.open_zarr(run_study(make_config(
+        tmp_path / "grid", *line, "study.axes.x0.linspace=null",
+        f"+study.axes.x0.values=[{','.join(repr(float(v)) for v in refined_x0)}]"))).load()
+    np.testing.assert_array_equal(grid.poincare.values, union.poincare.sel(x0=refined_x0).values)

@@ -156,6 +156,11 @@ def without_listing(metadata: dict) -> dict:
     return {k: v for k, v in metadata.items() if k != "consolidated_metadata"}
 
 
+def _compared(name: str, metadata: dict) -> dict:
+    compared = without_listing(metadata)
+    return {k: v for k, v in compared.items() if k != "attributes"} if name == BOOKKEEPING else compared
+
+
 def _check_metadata(path: Path, report: Report) -> None:
     listing = json.loads((path / "zarr.json").read_text())["consolidated_metadata"]["metadata"]
     for name, expected in sorted(listing.items()):
@@ -164,8 +169,9 @@ def _check_metadata(path: Path, report: Report) -> None:
         except (OSError, ValueError):
             report.missing_metadata.append(name)
             continue
-        # a group's own listing of its members is not part of what is compared
-        if without_listing(found) != without_listing(expected):
+        # a group's own listing of its members is not part of what is compared, nor the bookkeeping's
+        # attrs: they gain a code fingerprint whenever a run resumes with changed code
+        if _compared(name, found) != _compared(name, expected):
             report.missing_metadata.append(name)
 
 

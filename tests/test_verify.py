@@ -11,7 +11,7 @@ import zarr
 from pipeline.config import store_path
 from pipeline.plan import make_plan
 from pipeline.run import StoreProblems, run_study
-from pipeline.store import create_or_open, done_mask, write_counts
+from pipeline.store import code_index_for_run, code_records, create_or_open, done_mask, write_counts
 from pipeline.verify import verify_store
 from tests.conftest import TINY, make_config, run_cli
 from tests.test_pipeline import comparable
@@ -127,6 +127,18 @@ def test_a_damaged_done_mark_is_named_and_its_chunk_recomputed(damaged, referenc
     [bad] = check(path, cfg).bad_chunks
     assert (bad.variable, bad.key, bad.chunk) == ("_pipeline/done", "c/2", 2) and "checksum" in bad.reason
     repaired_identically(path, cfg, reference, recomputed=[2])
+
+
+def test_a_store_resumed_with_changed_code_verifies_clean_and_keeps_its_code_record(damaged, reference):
+    # its bookkeeping's attrs gain the new code's fingerprint after the template was consolidated:
+    # verify called that damage, and repair put back the old attrs, losing the fingerprint
+    path, cfg = damaged
+    changed = {"fingerprint": "0" * 16, "version": "x", "commit": "y", "files": {}}
+    assert code_index_for_run(path, changed, allow_change=True) == 1
+    assert check(path, cfg).problems == 0
+    run_study(cfg("stage=repair"))
+    fingerprints, _ = code_records(path)
+    assert [f["fingerprint"] for f in fingerprints][1] == changed["fingerprint"]
 
 
 def test_a_store_with_no_chunk_done_is_reported_incomplete_not_damaged(tiny):

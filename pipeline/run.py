@@ -123,7 +123,8 @@ def run_study(cfg: Config, client=None) -> Path:
                 return opened[0]
 
             pending = compute_pending(plan, path, lock, run, shared_client, path.parent / "figures")
-            if plan.refine.axis is not None:
+            # stage=repair also mends the levels of a store whose study has refinement off now
+            if plan.refine.axis is not None or (run.stage == "repair" and stored_levels(path)):
                 pending += refine(plan, path, lock, run, shared_client)
         if run.stage == "repair":
             check_store(path, plan)

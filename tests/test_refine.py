@@ -159,7 +159,8 @@ def test_verify_names_a_damaged_level_and_repair_recomputes_it(tmp_path, refined
     shutil.rmtree(level / "x_max" / "c" / "0")
     with pytest.raises(StoreProblems, match="refine/level_2 is damaged"):
         run_study(cfg("stage=verify"))
-    run_study(cfg("stage=repair"))
+    # refinement off by now: the stored levels are still the store's, and repaired
+    run_study(make_config(tmp_path, *TINY, "stage=repair"))
     assert write_counts(level).tolist()[0] == 2 and len(stored_levels(path)) == 2
     xr.testing.assert_identical(refined_union(path).load(), reference)
     run_study(cfg("stage=verify"))

@@ -162,9 +162,11 @@ class LevelPoints:
         return len(self.values)
 
 
-def level_plan(plan: StudyPlan, level: int, points: LevelPoints) -> StudyPlan:
+def level_plan(plan: StudyPlan, level: int, points: LevelPoints, tasks: int = 1) -> StudyPlan:
     """The plan of one level: a one-axis grid of its points, whose cases bundle each point's model
-    parameters, with the base axes' coordinates, and a config hash of the study's and the points."""
+    parameters, with the base axes' coordinates, and a config hash of the study's and the points;
+    cut into chunks of the study's size, or smaller so that there are at least ``tasks`` of them (a
+    level waits for the previous one: its chunks should keep every worker busy)."""
     grid, dim = plan.grid, plan.grid.dims.index(plan.refine.axis)
     coords = grid_coords(plan)
     names = tuple(f"{level}.{i}" for i in range(len(points)))
@@ -187,7 +189,7 @@ def level_plan(plan: StudyPlan, level: int, points: LevelPoints) -> StudyPlan:
     identity = {"study": plan.config_hash, "level": level, "index": points.index.tolist(),
                 "values": [float(v) for v in points.values], "starts": None if starts is None else list(starts)}
     digest = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
-    chunk = auto_chunk_shape((len(points),), math.prod(grid.chunk_shape), set())
+    chunk = auto_chunk_shape((len(points),), min(math.prod(grid.chunk_shape), -(-len(points) // tasks)), set())
     return replace(plan, study=f"{plan.study} refinement level {level}", grid=Grid((axis,), chunk),
                    config_hash=digest, series_points=(), table_points=(), poincare_points=(), basin_axes=(),
                    continuation=ContinuationConfig(), transient=TransientConfig())
@@ -219,12 +221,15 @@ def _fill(variable: xr.DataArray, name: str):
     return TSI_UNKNOWN if name == "tsi" else NOT_COMPUTED
 
 
-def refined_union(store: Path, **open_kwargs) -> xr.Dataset:
+def refined_union(store: Path, variables: list[str] | None = None, **open_kwargs) -> xr.Dataset:
     """The study's store with its refined points: one dataset over the base grid's dimensions, the
     refined axis the sorted union of every computed value, with the coordinate ``refine_level``
     (0 base grid, k level k, -1 not computed for that combination of the other axes). Without
-    levels, the store's dataset as it is."""
+    levels, the store's dataset as it is. ``variables``: only these of the gridded ones (and no
+    others); ``open_kwargs``: for ``xarray.open_zarr``."""
     base = open_store(store, **open_kwargs)
+    if variables is not None:
+        base = base[variables]
     levels = stored_levels(store)
     if not levels:
         return base
@@ -355,9 +360,10 @@ def _continued_starts(plan: StudyPlan, union: xr.Dataset, order: list[str], pick
     return np.array(starts, dtype=float)
 
 
-def prepare_level(plan: StudyPlan, store: Path, level: int, refined_so_far: int) -> StudyPlan | None:
-    """The plan of level ``level``: the stored one, or a new level's (its template created), or None
-    when the refinement is finished (no interval to bisect, max_level or max_points reached)."""
+def prepare_level(plan: StudyPlan, store: Path, level: int, refined_so_far: int, tasks=lambda: 1) -> StudyPlan | None:
+    """The plan of level ``level``: the stored one, or a new level's (its template created, in at
+    least ``tasks()`` chunks: the cluster's worker threads), or None when the refinement is finished
+    (no interval to bisect, max_level or max_points reached)."""
     path = level_path(store, level)
     if (path / "zarr.json").is_file():
         opened = create_or_open(path, stored_level_plan(plan, path))
@@ -366,12 +372,14 @@ def prepare_level(plan: StudyPlan, store: Path, level: int, refined_so_far: int)
     budget = plan.refine.max_points - refined_so_far
     if level > plan.refine.max_level or budget <= 0:
         return None
-    with refined_union(store) as union:
+    needed = ["period", *plan.refine.criteria, *plan.refine.jumps] + (["poincare"] if plan.grid.continued else [])
+    # read whole, without dask: a level's small chunks would make a graph of thousands of tasks
+    with refined_union(store, sorted(set(needed)), chunks=None) as union:
         points = next_level(plan, union, level, budget)
     if not len(points):
         return None
     zarr.open_group(str(store), mode="r+", zarr_format=3, use_consolidated=False).require_group(REFINED)
-    made = create_or_open(path, level_plan(plan, level, points))
+    made = create_or_open(path, level_plan(plan, level, points, tasks()))
     list_level(store, path)
     return made
 

@@ -179,10 +179,14 @@ def refine(plan: StudyPlan, path: Path, lock: StoreLock, run: RunSettings, clust
     """study.refine after the base grid: finish the stored levels, then (not in stage=repair) add
     levels while intervals call for them (pipeline/refine.py). Returns the chunks computed."""
     computed, refined, level = 0, 0, 1
+
+    def threads() -> int:
+        return sum(w.get("nthreads", 1) for w in cluster().scheduler_info(n_workers=-1)["workers"].values()) or 1
+
     while True:
         if run.stage == "repair" and level > len(stored_levels(path)):
             return computed
-        level_plan = prepare_level(plan, path, level, refined)
+        level_plan = prepare_level(plan, path, level, refined, threads)
         if level_plan is None:
             log.info("study %s: refinement finished, %d refined point(s) in %d level(s)", plan.study, refined,
                      level - 1)

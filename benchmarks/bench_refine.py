@@ -98,7 +98,7 @@ def compare(study: str, root: Path, *extra: str) -> dict:
                   missed_agreeing_ends=int(((distance > finest * (1 + 1e-6)) & ~told_apart).sum()),
                   missed_differing_ends=int(((distance > finest * (1 + 1e-6)) & told_apart).sum()),
                   runs={k: (int((runs >= k).sum()), int(((runs >= k) & (distance < 1e-9)).sum()))
-                        for k in (2 ** case["levels"], 2 ** case["levels"] // 4, 2, 1)},
+                        for k in sorted({2 ** case["levels"], 2 ** case["levels"] // 4, 8, 2, 1}, reverse=True)},
                   found_changes=found)
     return result
 

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from gearmodels.analysis.classify import MOTION_CODES, motion_name
-from pipeline.refine import LEVEL_COORD, refined_union, union_plan
+from pipeline.refine import computed_points, refined_union, union_plan
 from pipeline.store import stored_plan
 from pipeline.views import PERIOD_LABELS, frequency_axis, nearest_computed
 
@@ -112,9 +112,7 @@ class Explorer:
     def computed(self, selection: dict) -> np.ndarray:
         """Which values of the frequency axis hold a computed point at ``selection`` (in a refined
         store, the points refined for other combinations of the axes do not)."""
-        if LEVEL_COORD not in self.ds.coords:
-            return np.ones(self.ds.sizes[self.axis.name], dtype=bool)
-        return self.ds[LEVEL_COORD].isel(selection).transpose(self.axis.name).values >= 0
+        return computed_points(self.ds).isel(selection).transpose(self.axis.name).values
 
     def _title(self, selection: dict) -> str:
         return ", ".join(f"{name} = {self.widgets[name].value}" for name in selection) or self.plan.study

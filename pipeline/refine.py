@@ -265,6 +265,14 @@ def refined_union(store: Path, variables: list[str] | None = None, **open_kwargs
     return union
 
 
+def computed_points(ds: xr.Dataset) -> xr.DataArray:
+    """Where over the grid's dimensions ``ds`` (a store's dataset, or its union with refined points)
+    holds a point that was computed or is to be: everywhere in a store, ``refine_level >= 0`` in a union."""
+    if LEVEL_COORD in ds.coords:
+        return ds[LEVEL_COORD] >= 0
+    return xr.ones_like(ds["status"], dtype=bool)
+
+
 def union_plan(plan: StudyPlan, union: xr.Dataset) -> StudyPlan:
     """The plan as the figures see the union: the refined axis holding every computed value, the
     grid indices of the series, table and Poincare points moved to their places in it."""

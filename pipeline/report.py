@@ -21,7 +21,7 @@ import xarray as xr
 from omegaconf import OmegaConf
 
 from pipeline.outputs import MANIFEST, write_text
-from pipeline.refine import LEVEL_COORD, refined_union
+from pipeline.refine import computed_points, refined_union
 from pipeline.store import done_mask, stored_plan
 from pipeline.views import period_label
 
@@ -80,7 +80,7 @@ def drawn_outputs(study: Path) -> list[Path]:
 
 
 def _state(ds: xr.Dataset, done: np.ndarray) -> list[list[str]]:
-    computed = ds[LEVEL_COORD].values >= 0 if LEVEL_COORD in ds.coords else np.ones(ds["status"].shape, dtype=bool)
+    computed = computed_points(ds).values
     rows = [["dimensions", ", ".join(f"{d} {n}" for d, n in ds["status"].sizes.items())],
             ["points", f"{int(computed.sum()):,}"], ["chunks done", f"{int(done.sum())} of {done.size}"]]
     if "refinement" in ds.attrs:

@@ -191,10 +191,10 @@ def refine(plan: StudyPlan, path: Path, lock: StoreLock, run: RunSettings, clust
             log.info("study %s: refinement finished, %d refined point(s) in %d level(s)", plan.study, refined,
                      level - 1)
             return computed
-        done_before = computed
-        computed += compute_pending(level_plan, level_path(path, level), lock, run, cluster, path.parent / "figures")
-        if computed > done_before:
-            forget_figures(path.parent / "figures")
+        chunks = compute_pending(level_plan, level_path(path, level), lock, run, cluster, path.parent / "figures")
+        if chunks:
+            forget_figures(path.parent / "figures")  # they do not show the level yet
+        computed += chunks
         refined += level_plan.grid.size
         level += 1
 

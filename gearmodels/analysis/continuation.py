@@ -67,6 +67,9 @@ class OrbitPoint:
     multipliers: np.ndarray
     n_events: int
     bifurcation: str = ""
+    #: the method's own unknowns (the state at phase 0 for shooting, the Fourier coefficients for
+    #: harmonic balance), from which a branch switch starts
+    unknowns: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def stable(self) -> bool:
@@ -98,8 +101,72 @@ def bifurcation_tests(mu: np.ndarray) -> np.ndarray:
     return np.array([np.prod(mu - 1.0).real, np.prod(mu + 1.0).real, np.prod(pairs).real])
 
 
-class _Problem:
-    """``R(y, lam)`` of the period-``n`` orbits of ``model`` in ``parameter``."""
+@dataclass
+class Corrected:
+    """A corrected point ``u = (x, lam)`` of a branch: ``jac = dR/dx``, ``r_lam = dR/dlam``, the
+    orbit and the corrector's iteration count."""
+
+    u: np.ndarray
+    jac: np.ndarray
+    r_lam: np.ndarray
+    point: OrbitPoint
+    iterations: int
+
+
+class BranchEquations:
+    """The defining equations ``R(x, lam) = 0`` of a branch of period-``n`` orbits, ``x`` the
+    method's unknowns: the corrector, the tangent and the continuation are the same for every
+    method. A method provides ``evaluate`` (residual, ``dR/dx``, ``dR/dlam`` and what ``point``
+    needs), ``point`` (the :class:`OrbitPoint` with its Floquet multipliers) and
+    ``doubled_start``."""
+
+    settings: ContinuationSettings
+
+    def evaluate(self, u: np.ndarray, period: int):
+        raise NotImplementedError
+
+    def point(self, u: np.ndarray, context, period: int) -> OrbitPoint:
+        raise NotImplementedError
+
+    def doubled_start(self, bif: Bifurcation):
+        """Predictor, tangent and period of the period-doubled branch at ``bif``."""
+        raise NotImplementedError
+
+    def correct(self, u_pred: np.ndarray, tangent: np.ndarray, period: int) -> Corrected | None:
+        """Newton on ``R = 0``, ``tangent . (u - u_pred) = 0``; None when it fails."""
+        u = u_pred.copy()
+        for iteration in range(self.settings.max_newton + 1):
+            try:
+                residual, jac, r_lam, context = self.evaluate(u, period)
+            except FloatingPointError:
+                return None
+            constraint = tangent @ (u - u_pred)
+            if not np.all(np.isfinite(residual)):
+                return None
+            if max(np.abs(residual).max(), abs(constraint)) < self.settings.tol:
+                try:
+                    return Corrected(u, jac, r_lam, self.point(u, context, period), iteration)
+                except FloatingPointError:
+                    return None
+            if iteration == self.settings.max_newton:
+                return None
+            try:
+                u = u - np.linalg.solve(np.vstack([np.hstack([jac, r_lam[:, None]]), tangent]),
+                                        np.append(residual, constraint))
+            except np.linalg.LinAlgError:
+                return None
+        return None
+
+    @staticmethod
+    def tangent(at: Corrected, previous: np.ndarray) -> np.ndarray:
+        """The unit null vector of ``[dR/dx, dR/dlam]`` on the side of ``previous``."""
+        jac = np.vstack([np.hstack([at.jac, at.r_lam[:, None]]), previous])
+        t = np.linalg.solve(jac, np.append(np.zeros(at.jac.shape[0]), 1.0))
+        return t / np.linalg.norm(t)
+
+
+class _Shooting(BranchEquations):
+    """``R(y, lam) = P^n(y; lam) - y`` of the period-``n`` orbits of ``model`` in ``parameter``."""
 
     def __init__(self, model, params: dict, parameter: str, settings: ContinuationSettings):
         self.model, self.params, self.parameter, self.settings = model, dict(params), parameter, settings
@@ -109,53 +176,50 @@ class _Problem:
         return Flow(self.model, {**self.params, self.parameter: lam}, self.settings.steps_per_period)
 
     def evaluate(self, u: np.ndarray, period: int):
-        """Residual, monodromy matrix, ``dR/dlam`` and the run at ``u``."""
+        """Residual, ``M - I``, ``dR/dlam`` and the run at ``u``."""
         y, lam = u[:-1], float(u[-1])
         run = self.flow(lam).run(y, period)
         delta = self.settings.parameter_delta * max(1.0, abs(lam))
         ahead = self.flow(lam + delta).run(y, period, variational=False).state
         behind = self.flow(lam - delta).run(y, period, variational=False).state
-        return run.state - y, run.monodromy, (ahead - behind) / (2.0 * delta), run
+        return run.state - y, run.monodromy - np.eye(self.n_state), (ahead - behind) / (2.0 * delta), run
 
-    def correct(self, u_pred: np.ndarray, tangent: np.ndarray, period: int):
-        """Newton on ``R = 0``, ``tangent . (u - u_pred) = 0``: ``(u, M, R_lam, run, iterations)``
-        or None when it fails."""
-        u = u_pred.copy()
-        for iteration in range(self.settings.max_newton + 1):
-            try:
-                residual, mono, r_lam, run = self.evaluate(u, period)
-            except FloatingPointError:
-                return None
-            constraint = tangent @ (u - u_pred)
-            if not np.all(np.isfinite(residual)):
-                return None
-            if max(np.abs(residual).max(), abs(constraint)) < self.settings.tol:
-                return u, mono, r_lam, run, iteration
-            if iteration == self.settings.max_newton:
-                return None
-            jac = np.vstack([np.hstack([mono - np.eye(self.n_state), r_lam[:, None]]), tangent])
-            try:
-                u = u - np.linalg.solve(jac, np.append(residual, constraint))
-            except np.linalg.LinAlgError:
-                return None
-        return None
+    def point(self, u: np.ndarray, run, period: int) -> OrbitPoint:
+        return OrbitPoint(float(u[-1]), u[:-1].copy(), np.vstack([u[:-1], run.period_ends[:-1]]),
+                          floquet_multipliers(run.monodromy), len(run.events), unknowns=u[:-1].copy())
 
-    def tangent(self, mono, r_lam, previous: np.ndarray) -> np.ndarray:
-        jac = np.vstack([np.hstack([mono - np.eye(self.n_state), r_lam[:, None]]), previous])
-        t = np.linalg.solve(jac, np.append(np.zeros(self.n_state), 1.0))
-        return t / np.linalg.norm(t)
-
-
-def _point(u: np.ndarray, mono: np.ndarray, run) -> OrbitPoint:
-    return OrbitPoint(float(u[-1]), u[:-1].copy(), np.vstack([u[:-1], run.period_ends[:-1]]),
-                      floquet_multipliers(mono), len(run.events))
+    def doubled_start(self, bif: Bifurcation):
+        """Predictor ``u* + ds t`` and tangent ``t``: ``(v, 0)``, ``v`` the eigenvector of the
+        multiplier -1, made orthogonal to the old branch's tangent."""
+        point = bif.point
+        u_star = np.append(point.state, point.parameter)
+        _, jac, r_lam, run = self.evaluate(u_star, bif.period)
+        mu, vectors = np.linalg.eig(run.monodromy)
+        v = np.real(vectors[:, np.argmin(np.abs(mu + 1.0))])
+        t = np.append(v / np.linalg.norm(v), 0.0)
+        # the old branch, traversed twice, solves the doubled problem too, and meets the
+        # constraint t . (u - u_pred) = 0 at a parameter ds / (t . its tangent) away: at a P4 -> P8
+        # doubling of multi_clearance the corrector slid back onto it. Orthogonal to its tangent
+        # (regular at a doubling: M - I is not singular), the constraint misses it to first order.
+        old = self.tangent(Corrected(u_star, jac, r_lam, point, 0), np.append(np.zeros(v.size), 1.0))
+        t = t - (t @ old) * old
+        t /= np.linalg.norm(t)
+        return u_star + self.settings.step * t, t, 2 * bif.period
 
 
 def _near_unit_pair(mu: np.ndarray, tol: float = 1e-3) -> bool:
     return bool(np.any((np.abs(mu.imag) > tol) & (np.abs(np.abs(mu) - 1.0) < tol)))
 
 
-def _trace(problem: _Problem, u0: np.ndarray, t0: np.ndarray, period: int, bounds, branch_index: int,
+def _critical(mu: np.ndarray, k: int, tol: float = 1e-6) -> bool:
+    """Whether ``mu`` holds the critical multiplier of test ``k``: +1, -1 or a complex pair on the
+    unit circle."""
+    if k == 2:
+        return _near_unit_pair(mu, tol)
+    return bool(np.abs(mu - (1.0 if k == 0 else -1.0)).min() < tol)
+
+
+def _trace(problem: BranchEquations, u0: np.ndarray, t0: np.ndarray, period: int, bounds, branch_index: int,
            first=None, origin: OrbitPoint | None = None):
     """Continue one branch from the orbit ``u0`` along ``t0``; returns the branch and its
     bifurcations. ``first``: an already corrected first point; ``origin``: the bifurcation point
@@ -167,9 +231,8 @@ def _trace(problem: _Problem, u0: np.ndarray, t0: np.ndarray, period: int, bound
     if corrected is None:
         branch.end = "no orbit at the start"
         return branch, found
-    u, mono, r_lam, run, _ = corrected
-    t = problem.tangent(mono, r_lam, t0)
-    branch.points.append(_point(u, mono, run))
+    u, t = corrected.u, problem.tangent(corrected, t0)
+    branch.points.append(corrected.point)
     tests = bifurcation_tests(branch.points[-1].multipliers)
     ds = s.step
     while True:
@@ -183,9 +246,7 @@ def _trace(problem: _Problem, u0: np.ndarray, t0: np.ndarray, period: int, bound
                 branch.end = "step below the minimum (no convergence)"
                 break
             continue
-        u_new, mono_new, r_lam_new, run_new, iterations = step
-        lam = u_new[-1]
-        point = _point(u_new, mono_new, run_new)
+        u_new, lam, point = step.u, step.u[-1], step.point
         if not bounds[0] <= lam <= bounds[1]:
             # kept, so that the branch spans the whole window up to the bound
             branch.points.append(point)
@@ -202,7 +263,12 @@ def _trace(problem: _Problem, u0: np.ndarray, t0: np.ndarray, period: int, bound
                 continue
             arclength, located = located
             kind = KINDS[k]
-            if located.n_events != branch.points[-1].n_events or located.n_events != point.n_events:
+            # an event count that changes inside the step is a grazing only when the test jumped
+            # across zero there; a located point with its critical multiplier is a smooth
+            # bifurcation whose step also held a grazing (multi_clearance: a bearing contact ends
+            # just after a period doubling)
+            if (located.n_events != branch.points[-1].n_events or located.n_events != point.n_events) \
+                    and not _critical(located.multipliers, k):
                 kind = "grazing"
             elif kind == "neimark_sacker" and not _near_unit_pair(located.multipliers):
                 continue  # a neutral saddle: real multipliers with product 1
@@ -212,9 +278,9 @@ def _trace(problem: _Problem, u0: np.ndarray, t0: np.ndarray, period: int, bound
             branch.points.append(located)
             found.append(Bifurcation(located.bifurcation, period, branch_index, located))
         branch.points.append(point)
-        t = problem.tangent(mono_new, r_lam_new, t)
+        t = problem.tangent(step, t)
         u, tests = u_new, new_tests
-        ds = min(ds * 1.3, s.max_step) if iterations <= 3 else ds
+        ds = min(ds * 1.3, s.max_step) if step.iterations <= 3 else ds
     return branch, found
 
 
@@ -223,7 +289,7 @@ def _collapsed(point: OrbitPoint, period: int, tol: float = 1e-7) -> bool:
     return bool(np.abs(half - point.state).max() < tol * (1.0 + np.abs(point.state).max()))
 
 
-def _locate(problem: _Problem, u0, t0, ds, period, k, f_lo, f_hi):
+def _locate(problem: BranchEquations, u0, t0, ds, period, k, f_lo, f_hi):
     """``(arclength, point)`` between arclength 0 and ``ds`` from ``u0`` where test function ``k``
     vanishes (Illinois method, each trial a corrected point)."""
     a, b, fa, fb, side = 0.0, ds, f_lo, f_hi, 0
@@ -233,8 +299,7 @@ def _locate(problem: _Problem, u0, t0, ds, period, k, f_lo, f_hi):
         corrected = problem.correct(u0 + c * t0, t0, period)
         if corrected is None:
             return None
-        u, mono, _, run, _ = corrected
-        best = _point(u, mono, run)
+        best = corrected.point
         fc = bifurcation_tests(best.multipliers)[k]
         if abs(b - a) < problem.settings.locate_tol or fc == 0.0:
             break
@@ -265,18 +330,24 @@ def continue_orbits(model, params: dict, parameter: str, start: float, state, pe
     """Continue the period-``period`` orbit through ``state`` (a guess at phase 0) at
     ``parameter = start`` in the direction of ``sign(direction)`` within ``bounds``, switching to
     the doubled branch at every period doubling up to ``settings.max_period``."""
-    problem = _Problem(model, params, parameter, settings)
-    n = problem.n_state
-    u0 = np.append(np.asarray(state, dtype=float), float(start))
+    return continue_branches(_Shooting(model, params, parameter, settings), np.asarray(state, dtype=float), start,
+                             period, bounds, direction, f"{parameter} = {start:g}")
+
+
+def continue_branches(problem: BranchEquations, unknowns: np.ndarray, start: float, period: int, bounds,
+                      direction: float, where: str) -> ContinuationResult:
+    """The continuation of :func:`continue_orbits` for any method's ``problem``, from its
+    ``unknowns`` (a guess) at ``start``; ``where`` names the start in the error of a failed one."""
+    u0 = np.append(unknowns, float(start))
+    along_parameter = np.append(np.zeros(unknowns.size), 1.0)
     # first point at fixed parameter (tangent (0, 1)), then the true tangent points the way asked
-    first = problem.correct(u0, np.append(np.zeros(n), 1.0), period)
+    first = problem.correct(u0, along_parameter, period)
     if first is None:
-        raise ShootingError(f"no period-{period} orbit near the given state at {parameter} = {start:g}")
-    u, mono, r_lam, run, _ = first
-    t = problem.tangent(mono, r_lam, np.append(np.zeros(n), 1.0))
+        raise ShootingError(f"no period-{period} orbit near the given state at {where}")
+    t = problem.tangent(first, along_parameter)
     t = t if t[-1] * direction > 0 else -t
     branches, bifurcations = [], []
-    queue = [(u, t, period, None, (u, mono, r_lam, run, 0), None)]
+    queue = [(first.u, t, period, None, first, None)]
     while queue:
         u_start, t_start, n_period, parent, first_point, origin = queue.pop(0)
         index = len(branches)
@@ -285,8 +356,8 @@ def continue_orbits(model, params: dict, parameter: str, start: float, state, pe
         branches.append(branch)
         bifurcations.extend(found)
         for bif in found:
-            if bif.kind == "period_doubling" and 2 * n_period <= settings.max_period:
-                queue.append(_doubled_start(problem, bif, settings) + (index, None, _doubled(bif)))
+            if bif.kind == "period_doubling" and 2 * n_period <= problem.settings.max_period:
+                queue.append(problem.doubled_start(bif) + (index, None, _doubled(bif)))
     return ContinuationResult(branches, bifurcations)
 
 
@@ -295,16 +366,6 @@ def _doubled(bif: Bifurcation) -> OrbitPoint:
     p = bif.point
     return OrbitPoint(p.parameter, p.state, np.vstack([p.poincare, p.poincare]), p.multipliers**2,
                       2 * p.n_events, bif.kind)
-
-
-def _doubled_start(problem: _Problem, bif: Bifurcation, settings: ContinuationSettings):
-    """Predictor and tangent of the period-doubled branch at a period-doubling point."""
-    point = bif.point
-    mono = problem.evaluate(np.append(point.state, point.parameter), bif.period)[1]
-    mu, vectors = np.linalg.eig(mono)
-    v = np.real(vectors[:, np.argmin(np.abs(mu + 1.0))])
-    t = np.append(v / np.linalg.norm(v), 0.0)
-    return np.append(point.state, point.parameter) + settings.step * t, t, 2 * bif.period
 
 
 @dataclass(frozen=True)
@@ -351,5 +412,5 @@ def coexistence_windows(result: ContinuationResult, bounds) -> list[Window]:
     return windows
 
 
-__all__ = ["Bifurcation", "Branch", "ContinuationResult", "ContinuationSettings", "OrbitPoint",
-           "Window", "coexistence_windows", "continue_orbits", "bifurcation_tests"]
+__all__ = ["Bifurcation", "Branch", "BranchEquations", "ContinuationResult", "ContinuationSettings", "Corrected",
+           "OrbitPoint", "Window", "coexistence_windows", "continue_branches", "continue_orbits", "bifurcation_tests"]

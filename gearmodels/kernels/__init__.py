@@ -91,6 +91,7 @@ class OrbitFunctions:
     saltation: object
     memory: object
     jacobian: object
+    field: object
 
 
 class ModelKernels:
@@ -104,7 +105,7 @@ class ModelKernels:
         self._namespace, self._tag, self._model = namespace, tag, model_name
         self.tangent = namespace["tangent"]
         self.orbit = OrbitFunctions(*(namespace[f"orbit_{kind}"] for kind in
-                                      ("step", "run", "switching", "rhs", "saltation", "memory", "jacobian")))
+                                      ("step", "run", "switching", "rhs", "saltation", "memory", "jacobian", "field")))
         self._recording: dict[bytes, dict] = {}
 
     def state(self, plan):

@@ -98,6 +98,22 @@ def orbit_rhs(y, P, c):
 
 
 @kernel_body(**_ORBIT)
+def orbit_field(Y, P, C, F, J):
+    """The field and the Jacobian at the samples ``Y[j]`` (tables ``C[j]``), into ``F[j]`` and
+    ``J[j]`` (``(n, n)``): the time samples of harmonic balance's alternating frequency-time scheme."""
+    par = _orbit_constants(P)
+    n = Y.shape[1]
+    for j in range(Y.shape[0]):
+        yt, ct = _orbit_state(Y[j]), _orbit_tables(C[j])
+        f = rhs(yt, par, ct)
+        Jj = jacobian(yt, par, ct)
+        for a in range(n):
+            F[j, a] = f[a]
+            for b in range(n):
+                J[j, a, b] = Jj[a * n + b]
+
+
+@kernel_body(**_ORBIT)
 def orbit_jacobian(y, P, c):
     """The model's Jacobian (hand-written, or the finite-difference one) at ``y``, ``(n, n)``."""
     n = y.shape[0]

@@ -25,6 +25,7 @@ from omegaconf.errors import OmegaConfBaseException
 from yaml import MarkedYAMLError
 
 from gearmodels.analysis.classify import MIN_SAMPLES
+from gearmodels.analysis.harmonic_balance import HarmonicBalanceSettings
 from gearmodels.solvers import SOLVERS, check_hht_alpha
 from gearmodels.params import ParameterError
 from gearmodels.settings import (ANALYSIS_TRANSIENT_PERIODS, AVERAGING_PERIODS, DIVERGENCE_BOUND, KEPT_PERIODS,
@@ -109,7 +110,9 @@ class ContinuationConfig:
     case or value, nearest per axis; the continued parameter's axis may be left out) in
     ``parameter`` from ``start`` towards ``direction`` within ``bounds``, switching branch at period
     doubling up to ``max_period`` (docs/models.md "Periodic orbits and continuation"). The start
-    orbit is sought after ``transient_periods`` from the model's initial state. Null parameter: off."""
+    orbit is sought after ``transient_periods`` from the model's initial state. ``method``: shooting
+    or harmonic_balance (``harmonics`` of Omega/period on ``samples`` AFT samples per forcing
+    period; docs/models.md "Harmonic balance"). Null parameter: off."""
 
     parameter: Optional[str] = None
     start: Optional[float] = None
@@ -124,6 +127,9 @@ class ContinuationConfig:
     max_points: int = 400
     steps_per_period: int = STEPS_PER_PERIOD.default
     transient_periods: int = TRANSIENT_PERIODS.default
+    method: str = "shooting"
+    harmonics: int = 32
+    samples: int = 512
 
 
 @dataclass
@@ -173,6 +179,27 @@ class RefineConfig:
 
 
 @dataclass
+class ControlConfig:
+    """OGY / pole-placement chaos control at every grid point (gearmodels/analysis/control.py,
+    docs/models.md "Chaos control"): the period-``period`` unstable orbit of the lane kernel's map
+    (Newton from ``guess``, a state mapping, or from the closest returns of the attractor reached
+    from the initial state in ``search_periods``) is held by perturbing ``parameter`` once per
+    forcing period by at most ``dp_max``, while the state is within ``capture_radius`` of it; the
+    unstable multipliers are moved to ``poles`` (default 0). A point is captured when it stays
+    within the radius for ``hold_periods``. The grid's axes must be initial-state axes. Null
+    parameter: off."""
+
+    parameter: Optional[str] = None
+    period: int = 1
+    capture_radius: float = 0.05
+    dp_max: float = 0.01
+    poles: Optional[list[float]] = None
+    guess: dict[str, float] = field(default_factory=dict)
+    search_periods: int = 2000
+    hold_periods: int = 50
+
+
+@dataclass
 class StudyConfig:
     name: str = "quickstart"
     description: str = ""
@@ -197,6 +224,7 @@ class StudyConfig:
     flash_temperature: bool = False
     thermal: ThermalConfig = field(default_factory=ThermalConfig)
     refine: RefineConfig = field(default_factory=RefineConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
 
 
 @dataclass
@@ -409,6 +437,7 @@ def validate_settings(cfg: Config) -> None:
     validate_analysis(cfg)
     validate_continuation(cfg)
     validate_refine(cfg.study.refine)
+    validate_control(cfg.study.control)
     variables = ("poincare", "local_maxima")
     if cfg.study.plots.bifurcation_variable not in variables:
         raise ConfigError(f"study.plots.bifurcation_variable = {cfg.study.plots.bifurcation_variable!r} is not "
@@ -457,6 +486,10 @@ def validate_analysis(cfg: Config) -> None:
         raise ConfigError(f"study.plots.intensity_threshold = {threshold} is out of range: allowed a finite number")
 
 
+#: how study.continuation computes the periodic orbits
+CONTINUATION_METHODS = ("shooting", "harmonic_balance")
+
+
 def validate_continuation(cfg: Config) -> None:
     """The model-free continuation settings (the model's own checks: pipeline.continuation)."""
     c = cfg.study.continuation
@@ -485,6 +518,30 @@ def validate_continuation(cfg: Config) -> None:
     if not c.min_step <= c.step <= c.max_step:
         raise ConfigError(f"{key}.step = {c.step} is not allowed: min_step <= step <= max_step "
                           f"({c.min_step:g}, {c.max_step:g})")
+    if c.method not in CONTINUATION_METHODS:
+        raise ConfigError(f"{key}.method = {c.method!r} is not allowed: one of {', '.join(CONTINUATION_METHODS)}")
+    if c.method == "harmonic_balance":
+        try:
+            HarmonicBalanceSettings(c.harmonics, c.samples).check(c.period)
+        except ValueError as exc:
+            raise ConfigError(f"{key}.{exc}") from None
+
+
+def validate_control(c: ControlConfig) -> None:
+    """The model-free control settings (those that need the model and the grid: pipeline.plan)."""
+    if c.parameter is None:
+        return
+    key = "study.control"
+    _check_int(c.period, f"{key}.period", 1)
+    _check_int(c.hold_periods, f"{key}.hold_periods", 1)
+    _check_int(c.search_periods, f"{key}.search_periods", 10 * c.period)
+    for name in ("capture_radius", "dp_max"):
+        value = getattr(c, name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ConfigError(f"{key}.{name} = {value} is out of range: allowed a finite number > 0")
+    for i, pole in enumerate(c.poles or []):
+        if not (isinstance(pole, (int, float)) and abs(pole) < 1):
+            raise ConfigError(f"{key}.poles[{i}] = {pole} is not allowed: a real number inside (-1, 1)")
 
 
 #: what study.refine.criteria may name: the class a point's stored records put it in

@@ -24,16 +24,16 @@ from gearmodels.models import get_model, model_module
 from gearmodels.models.base import ModelError
 from gearmodels.solvers import get_solver, selected_settings
 from gearmodels.thermal import Coupling
-from gearmodels.params import ParameterError
-from pipeline.config import (AnalysisConfig, Config, ConfigError, ContinuationConfig, RefineConfig, SolverConfig,
-                             ThermalConfig, TransientConfig, validate_settings)
+from gearmodels.params import Param, ParameterError
+from pipeline.config import (AnalysisConfig, Config, ConfigError, ContinuationConfig, ControlConfig, RefineConfig,
+                             SolverConfig, ThermalConfig, TransientConfig, validate_settings)
 from pipeline.grid import Grid, auto_chunk_shape, axis_length, build_grid
 
 #: config sections the hash covers: physics, grid and numerics; not executor, chunking or paths
 HASHED_KEYS = ("model.name", "model.params (all, defaults filled)", "model.initial_state",
                "study.axes", "study.series", "study.continued", "study.metrics (when on)",
-               "study.flash_temperature (when on)", "study.thermal (when coupled)", "solver.*",
-               "analysis.* (when an analysis is on)")
+               "study.flash_temperature (when on)", "study.thermal (when coupled)", "study.control (when on)",
+               "solver.*", "analysis.* (when an analysis is on)")
 
 
 @dataclass(frozen=True)
@@ -68,6 +68,8 @@ class StudyPlan:
     transient: TransientConfig = field(default_factory=TransientConfig)
     # study.refine: outside the config hash; the refined points are stored with hashes of their own
     refine: RefineConfig = field(default_factory=RefineConfig)
+    # study.control: every point integrated under OGY / pole-placement control
+    control: ControlConfig = field(default_factory=ControlConfig)
 
     @cached_property
     def spectrum_bins(self) -> int:
@@ -206,6 +208,7 @@ def make_plan(cfg: Config) -> StudyPlan:
     if len(set(series)) != len(series):
         raise ConfigError("study.series names the same grid point twice: allowed distinct points")
     basins = _basin_axes(grid, cfg.study.plots.basin_axes)
+    _check_control(cfg, model, params, grid, solver)
     hashed = {
         "model": {"name": model.name, "params": _jsonable(params), "initial_state": list(initial)},
         "study": {"axes": _jsonable({a.name: {"param": a.param, "values": list(a.values), "cases": a.cases}
@@ -215,7 +218,8 @@ def make_plan(cfg: Config) -> StudyPlan:
                   **({"metrics": True} if cfg.study.metrics else {}),
                   **({"flash_temperature": True} if cfg.study.flash_temperature else {}),
                   **({"thermal": asdict(cfg.study.thermal)} if cfg.study.thermal.mode != "prescribed" else {}),
-                  **({"transient": asdict(cfg.study.transient)} if cfg.study.transient.outputs else {})},
+                  **({"transient": asdict(cfg.study.transient)} if cfg.study.transient.outputs else {}),
+                  **({"control": asdict(cfg.study.control)} if cfg.study.control.parameter else {})},
         # the selected solver's settings: the hashes of rk4 stores, and of newmark stores without
         # HHT damping, stay as they were
         "solver": _hashed_solver(cfg),
@@ -236,7 +240,51 @@ def make_plan(cfg: Config) -> StudyPlan:
                      basin_axes=basins, analysis=cfg.analysis, table_points=table_points,
                      continuation=cfg.study.continuation, model_module=model_module(model.name),
                      metrics=cfg.study.metrics, flash=cfg.study.flash_temperature, thermal=cfg.study.thermal,
-                     transient=cfg.study.transient, refine=cfg.study.refine)
+                     transient=cfg.study.transient, refine=cfg.study.refine, control=cfg.study.control)
+
+
+def _check_control(cfg: Config, model, params: dict, grid: Grid, solver) -> None:
+    """study.control: a scalar parameter of the model that stays in range and keeps the switching
+    phases under the largest perturbation, a grid of initial states only, fresh points, RK4."""
+    c, key = cfg.study.control, "study.control"
+    if c.parameter is None:
+        return
+    scalars = [p.name for p in model.params if isinstance(p, Param)]
+    if c.parameter not in scalars:
+        raise ConfigError(f"{key}.parameter = {c.parameter!r} is not a scalar parameter of model {model.name!r}: "
+                          f"allowed {', '.join(scalars)}")
+    for axis in grid.axes:
+        if axis.initial_state is None:
+            raise ConfigError(f"{key} needs a grid of initial states: axis {axis.name!r} is not an initial-state "
+                              "axis (one orbit and one law per study): allowed axes with param initial.<state>")
+    if grid.continued is not None:
+        raise ConfigError(f"{key} with study.continued is not allowed: every controlled point starts afresh")
+    if cfg.study.refine.axis is not None:
+        raise ConfigError(f"{key} with study.refine is not allowed: allowed study.refine.axis = null")
+    if solver.name != "rk4":
+        raise ConfigError(f"{key} controls the RK4 lane kernel's map, not solver.method = {solver.name!r}: "
+                          "allowed solver=rk4")
+    horizon = cfg.solver.transient_periods + cfg.solver.kept_periods
+    if c.hold_periods >= horizon:
+        raise ConfigError(f"{key}.hold_periods = {c.hold_periods} is not allowed: fewer than the periods "
+                          f"integrated (solver.transient_periods + solver.kept_periods = {horizon})")
+    unknown = sorted(set(c.guess) - set(model.state_names))
+    if unknown or (c.guess and len(c.guess) != len(model.state_names)):
+        raise ConfigError(f"{key}.guess = {dict(c.guess)} is not allowed: every state of model {model.name!r} "
+                          f"({', '.join(model.state_names)}), or none")
+    nominal = float(params[c.parameter])
+    decl = model.params[c.parameter]
+    for value in (nominal - c.dp_max, nominal + c.dp_max):
+        try:
+            decl.check(value, c.parameter)
+        except ParameterError:
+            raise ConfigError(f"{key}.dp_max = {c.dp_max:g} takes {c.parameter} = {nominal:g} to {value:g}, "
+                              f"outside its range: allowed a smaller dp_max") from None
+        moved = model.lane_arrays({**params, c.parameter: value})
+        if not np.array_equal(model.switching_phases(moved), model.switching_phases(model.lane_arrays(params)),
+                              equal_nan=True):
+            raise ConfigError(f"{key}.parameter = {c.parameter!r} moves the switching phases of model "
+                              f"{model.name!r}, on which a period's steps are fixed: allowed another parameter")
 
 
 #: the most grid points study.series_every_point stores a time series of

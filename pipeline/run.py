@@ -14,6 +14,7 @@ from gearmodels.models import available_models, get_model
 from pipeline.config import (Config, ConfigError, ExecutorConfig, check_store_writable, check_writable, store_path,
                              validate_settings)
 from pipeline.continuation import check_continuation, continuation_due
+from pipeline.control import control_law_of
 from pipeline.executor import check_executor, open_client
 from pipeline.lock import StoreLock, store_lock
 from pipeline.outputs import figures_current, forget_figures
@@ -78,6 +79,8 @@ def prepare(cfg: Config, client=None) -> tuple[StudyPlan, Path]:
         check_stored_levels(plan, path)
     if cfg.stage in ("plot", "report", "explore", "verify", "continuation"):
         return plan, path
+    if plan.control.parameter:
+        control_law_of(plan)  # a study without a controllable orbit stops here, in one line
     workers = (cfg.executor.n_workers or psutil.cpu_count()) * cfg.executor.threads_per_worker
     need = plan.estimated_task_bytes() * (workers if cfg.executor.kind == "local" else 1)
     available = psutil.virtual_memory().available

@@ -44,6 +44,7 @@ from gearmodels.analysis.metrics import METRIC_VARIABLES, TSI_CODES, TSI_UNKNOWN
 from gearmodels.analysis.periodicity import DIVERGED, NOT_PERIODIC
 from gearmodels.models.base import LIST_DIMS, LIST_REDUCTIONS
 from pipeline.config import ConfigError, apply_schema
+from pipeline.control import control_attrs, control_law_of
 from pipeline.fingerprint import code_fingerprint, describe_change
 from pipeline.plan import HASHED_KEYS, StudyPlan, make_plan, point_frequencies
 from pipeline.provenance import provenance
@@ -195,6 +196,10 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
         variables.update(_flash_template(plan, empty))
     if plan.coupled:
         variables.update(_coupled_template(plan, empty))
+    if plan.control.parameter:
+        control_variables, control_coords = _control_template(plan, empty)
+        variables.update(control_variables)
+        coords.update(control_coords)
     if plan.metrics or plan.flash:
         coords.update(_contact_coords(plan))
     coords["cycle"] = ("cycle", np.arange(kept), {"long_name": "kept forcing period, counted after the transient"})
@@ -220,6 +225,8 @@ def build_template(plan: StudyPlan) -> xr.Dataset:
         model_params=json.dumps({k: v for k, v in plan.params.items() if k not in grid.swept_params}), config_yaml=plan.config_yaml, config_hash=plan.config_hash,
         config_hash_covers=list(HASHED_KEYS), **provenance(),
     )
+    if plan.control.parameter:
+        ds.attrs.update(control_attrs(control_law_of(plan), plan))
     if grid.continued is not None:
         ds.attrs["continued_sweep"] = (
             f"along {grid.continued}, {grid.direction}: each point starts from the state the previous point "
@@ -261,6 +268,37 @@ def _analysis_template(plan: StudyPlan, empty):
                         f"{analysis.zero_one_threshold:g}, periodic_beyond_max_period lambda_1 < "
                         f"-{analysis.lyapunov_tol:g} and K <= {analysis.zero_one_threshold:g}, unresolved when "
                         "the indicators disagree")})
+    return variables, coords
+
+
+def _control_template(plan: StudyPlan, empty):
+    """study.control's per-point summary (gearmodels.analysis.control.summarise) over the grid and
+    its per-period perturbation and distance over ``grid + ("control_step",)``."""
+    dims, c = plan.grid.dims, plan.control
+    n_periods = plan.solver.transient_periods + plan.solver.kept_periods
+    unit = f"units of {c.parameter}"
+    variables = {
+        "control_capture_period": (dims, empty(dtype=np.int64, fill=-1), {
+            "long_name": "first forcing period of the final stretch within the capture radius of the orbit",
+            "units": "1", "comment": "counted from 0 at the start (transient periods included); -1: the final "
+                                     "state lies outside the capture radius, or the point diverged"}),
+        "control_captured": (dims, empty(dtype=np.int8, fill=0), {
+            "long_name": f"1 if the point stayed within the capture radius for at least hold_periods = "
+                         f"{c.hold_periods} forcing periods up to the end", "units": "1"}),
+        "control_max_perturbation": (dims, empty(), {"long_name": f"largest |d{c.parameter}| used", "units": unit}),
+        "control_final_perturbation": (dims, empty(), {
+            "long_name": f"last nonzero |d{c.parameter}| of the final stretch within the capture radius",
+            "units": unit, "comment": "NaN where the final state lies outside it"}),
+        "control_final_distance": (dims, empty(), {
+            "long_name": "Euclidean distance of the final state from the nearest orbit point", "units": "1"}),
+        "control_perturbation": (dims + ("control_step",), empty((n_periods,)), {
+            "long_name": f"perturbation d{c.parameter} used in the forcing period", "units": unit}),
+        "control_distance": (dims + ("control_step",), empty((n_periods,)), {
+            "long_name": "distance of the state at the forcing period's start from the nearest orbit point",
+            "units": "1"}),
+    }
+    coords = {"control_step": ("control_step", np.arange(n_periods), {
+        "long_name": "forcing period counted from the start (transient periods included)"})}
     return variables, coords
 
 

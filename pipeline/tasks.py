@@ -15,12 +15,14 @@ from gearmodels import detect_period, series_outputs
 from gearmodels.analysis.classify import MotionRule, classify_lanes
 from gearmodels.integrate import STATUS_OK
 from gearmodels.analysis.lyapunov import LyapunovSettings, lyapunov_spectrum
+from gearmodels.analysis.control import control_lanes
 from gearmodels.analysis.flash import flash_results
 from gearmodels.analysis.metrics import contact_metrics
 from gearmodels.analysis.transient import amplitude_spectrum, contact_events, contact_sides, window_maxima
 from gearmodels.thermal import settle_bulk_temperature
 from gearmodels.models.base import LIST_REDUCTIONS
 from pipeline.plan import StudyPlan, coupling, solver_settings, spectrum_start
+from pipeline.control import control_law_of
 from pipeline.fingerprint import code_fingerprint
 from pipeline.store import is_done, write_chunk
 
@@ -63,8 +65,13 @@ def compute_chunk(plan: StudyPlan, chunk_id: int) -> tuple[dict[str, np.ndarray]
                                           coupling(plan.thermal), start=plan.params["delta_T"])
         params = {**params, "delta_T": np.nan_to_num(settled.delta_T)}
         initial = np.where(np.isfinite(settled.delta_T), settled.state, initial)
-    out = integrator.integrate_lines(plan.model, params, settings, initial,
-                                     grid.sweep_order(chunk.region), series_lanes=list(lanes_of_series.values()))
+    if plan.control.parameter:
+        out, controlled = control_lanes(plan.model, params, settings, initial, control_law_of(plan),
+                                        plan.control.parameter, plan.control.hold_periods,
+                                        series_lanes=list(lanes_of_series.values()))
+    else:
+        out = integrator.integrate_lines(plan.model, params, settings, initial,
+                                         grid.sweep_order(chunk.region), series_lanes=list(lanes_of_series.values()))
     obs = plan.model.observable
     period = detect_period(out.poincare[:, :, obs], out.x_max, out.x_min, solver.max_period,
                            rtol=solver.period_rtol, atol=solver.period_atol)
@@ -92,6 +99,10 @@ def compute_chunk(plan: StudyPlan, chunk_id: int) -> tuple[dict[str, np.ndarray]
         data["bulk_temperature_rise"] = settled.delta_T.reshape(shape)
         data["bulk_temperature_settled"] = settled.settled.astype(np.int8).reshape(shape)
         data["coupling_iterations"] = settled.iterations.reshape(shape)
+    if plan.control.parameter:
+        data.update({f"control_{name}": v.reshape(shape) for name, v in controlled.summary.items()})
+        data["control_perturbation"] = controlled.perturbation.T.reshape(shape + (-1,))
+        data["control_distance"] = controlled.distance[:-1].T.reshape(shape + (-1,))
     if plan.analysis.lyapunov:
         analysed = analyse_lanes(plan, params, solver, out, period)
         data.update({name: v.reshape(shape + v.shape[1:]) for name, v in analysed.items()})

@@ -131,16 +131,23 @@ def control_law(orbit, jacobians, sensitivity, capture_radius: float, dp_max: fl
 @dataclass(frozen=True)
 class ControlRun:
     """Per lane: the states at every period's start ``(n_periods + 1, n_state, L)`` (the last the
-    final state), the perturbation used in every period ``(n_periods, L)``, and the summary of
-    :func:`summarise`."""
+    final state), the perturbation used in every period ``(n_periods, L)``, the distance of each
+    state from the orbit ``(n_periods + 1, L)`` and the summary of :func:`summarise`."""
 
     states: np.ndarray
     perturbation: np.ndarray
+    distance: np.ndarray
     summary: dict[str, np.ndarray]
 
+    @classmethod
+    def of(cls, law: ControlLaw, states: np.ndarray, perturbation: np.ndarray, hold_periods: int) -> "ControlRun":
+        distance = np.stack([law.distance(s) for s in states])
+        return cls(states, perturbation, distance, summarise(law, distance, perturbation, hold_periods))
 
-def summarise(law: ControlLaw, states: np.ndarray, perturbation: np.ndarray, hold_periods: int) -> dict[str, np.ndarray]:
-    """Per lane, from the states at the periods' starts (and the end) and the perturbations used:
+
+def summarise(law: ControlLaw, distance: np.ndarray, perturbation: np.ndarray, hold_periods: int) -> dict[str, np.ndarray]:
+    """Per lane, from the distances from the orbit at the periods' starts and the end
+    ``(n_periods + 1, L)`` and the perturbations used ``(n_periods, L)``:
 
     * ``capture_period``: first period of the final uninterrupted stretch within the capture radius
       of the orbit (-1 when the final state is outside it);
@@ -149,13 +156,10 @@ def summarise(law: ControlLaw, states: np.ndarray, perturbation: np.ndarray, hol
       of the captured stretch;
     * ``final_distance``: distance of the final state from the orbit.
     """
-    distance = np.stack([law.distance(s) for s in states])  # (n_periods + 1, L)
-    inside = distance <= law.capture_radius
-    n = inside.shape[0]
-    outside_last = np.where(~inside[::-1].any(axis=0), -1, n - 1 - np.argmax(~inside[::-1], axis=0))
-    all_inside = inside.all(axis=0)
-    capture = np.where(all_inside, 0, outside_last + 1)
-    capture = np.where(inside[-1], capture, -1)
+    outside = ~(distance <= law.capture_radius)
+    n = outside.shape[0]
+    last_outside = np.where(outside.any(axis=0), n - 1 - np.argmax(outside[::-1], axis=0), -1)
+    capture = np.where(outside[-1], -1, last_outside + 1)
     captured = (capture >= 0) & (n - 1 - capture >= hold_periods)
     last = np.full(perturbation.shape[1], np.nan)
     for lane in np.flatnonzero(capture >= 0):
@@ -176,7 +180,7 @@ def control_map(step, law: ControlLaw, nominal: float, start: np.ndarray, n_peri
     for k in range(n_periods):
         dp[k] = law.perturbation(states[k])
         states[k + 1] = step(states[k], nominal + dp[k])
-    return ControlRun(states, dp, summarise(law, states, dp, hold_periods))
+    return ControlRun.of(law, states, dp, hold_periods)
 
 
 @dataclass(frozen=True)
@@ -314,7 +318,7 @@ def control_lanes(model, params: dict, settings: RK4Settings, initial_state, law
     final = np.where(out.status == STATUS_OK, out.poincare[:, -1, :].T, np.nan)
     states = np.stack(starts + [final])
     perturbation = used[parameter] - nominal
-    return out, ControlRun(states, perturbation, summarise(law, states, perturbation, hold_periods))
+    return out, ControlRun.of(law, states, perturbation, hold_periods)
 
 
 __all__ = ["CONTROLLABILITY_LIMIT", "ControlError", "ControlLaw", "ControlRun", "LaneMap", "LaneOrbit",

@@ -19,6 +19,7 @@ import xarray as xr
 from pipeline.config import PlotConfig
 from pipeline.figures import bifurcation
 from pipeline.figures.basins import basins_outputs
+from pipeline.figures.control import control_outputs
 from pipeline.figures.bifurcation import BifurcationFigures, bifurcation_figures
 from pipeline.figures.maps import intensity_map_figure, period_map_figure
 from pipeline.figures.metrics import tsi_map_figure
@@ -51,6 +52,7 @@ _OUTPUTS = {
     "sections_figure": lambda ds, plan, plots, out: sections_figure(ds, plan, plots, out),
     "sections_tables": lambda ds, plan, plots, out: sections_tables(ds, plan, plots, out),
     "basins_outputs": lambda ds, plan, plots, out: basins_outputs(ds, plan, plots, out),
+    "control_outputs": lambda ds, plan, plots, out: control_outputs(ds, plan, plots, out),
     "transient_figure": lambda ds, plan, plots, out: transient_figure(ds, plan, out),
     "transient_spectra_figure": lambda ds, plan, plots, out: transient_spectra_figure(ds, plan, out),
     "transient_table": lambda ds, plan, plots, out: transient_table(ds, plan, out),

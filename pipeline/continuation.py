@@ -1,5 +1,5 @@
 """The continuation stage: pseudo-arclength continuation of the periodic orbits of one grid point's
-model in one parameter (``study.continuation``), written to ``results/<study>/continuation/``:
+model in one parameter (``study.continuation``, by shooting or harmonic balance: ``method``), written to ``results/<study>/continuation/``:
 ``branches.nc`` (every continued orbit), ``orbits.csv``/``orbits.md`` (the coexisting orbits and
 their stability per parameter window, seed 002 Table 2's layout), ``bifurcations.csv``/``.md`` and
 the overlay figure ``continuation.png`` on the brute-force diagram of the study's store.
@@ -18,6 +18,7 @@ import numpy as np
 import xarray as xr
 
 from gearmodels.analysis.continuation import KINDS, ContinuationSettings, continue_orbits
+from gearmodels.analysis.harmonic_balance import HarmonicBalanceSettings, continue_harmonic_balance
 from gearmodels.integrate import ACCURACY_LIMIT, check_step_size
 from gearmodels.analysis.orbits import Flow
 from gearmodels.params import Param, ParameterError
@@ -48,6 +49,9 @@ def check_continuation(plan: StudyPlan) -> None:
             decl.check(value, f"study.continuation.{key}")
         except ParameterError as exc:
             raise ConfigError(str(exc)) from None
+    if c.method == "harmonic_balance" and model.has_memory:
+        raise ConfigError(f"study.continuation.method = 'harmonic_balance' cannot represent the memory states of "
+                          f"model {model.name!r}: allowed shooting")
     params, _ = start_point(plan)
     try:
         check_step_size(model, model.lane_arrays({**params, c.parameter: np.array(c.bounds, dtype=float)}),
@@ -76,7 +80,7 @@ def start_point(plan: StudyPlan) -> tuple[dict, np.ndarray]:
 
 def continuation_hash(plan: StudyPlan) -> str:
     """What the continuation's results depend on: the study's physics (its config hash) and the
-    continuation settings."""
+    continuation settings, the method and its harmonics and samples among them."""
     key = {"study": plan.config_hash, "continuation": asdict(plan.continuation)}
     return hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
 
@@ -104,8 +108,13 @@ def run_continuation(plan: StudyPlan, store: Path) -> list[Path]:
     began = time.perf_counter()
     flow = Flow(model, {**params, c.parameter: c.start}, c.steps_per_period)
     guess = flow.run(initial, c.transient_periods, variational=False).state
-    result = continue_orbits(model, params, c.parameter, c.start, guess, c.period, tuple(c.bounds),
-                             1.0 if c.direction == "up" else -1.0, settings)
+    direction = 1.0 if c.direction == "up" else -1.0
+    if c.method == "harmonic_balance":
+        result = continue_harmonic_balance(model, params, c.parameter, c.start, guess, c.period, tuple(c.bounds),
+                                           direction, settings, HarmonicBalanceSettings(c.harmonics, c.samples))
+    else:
+        result = continue_orbits(model, params, c.parameter, c.start, guess, c.period, tuple(c.bounds), direction,
+                                 settings)
     seconds = time.perf_counter() - began
     out = store.parent / "continuation"
     out.mkdir(parents=True, exist_ok=True)
@@ -124,7 +133,8 @@ def run_continuation(plan: StudyPlan, store: Path) -> list[Path]:
 
 
 def branches_dataset(result, model, c, seconds: float) -> xr.Dataset:
-    """Every continued orbit as one row of ``point`` (branches concatenated in order)."""
+    """Every continued orbit as one row of ``point`` (branches concatenated in order); the attrs
+    name the method (and harmonic balance's harmonics and samples)."""
     points = [(i, b, p) for i, b in enumerate(result.branches) for p in b.points]
     n, width, n_state = len(points), max(b.period for b in result.branches), len(model.states)
     poincare = np.full((n, width, n_state), np.nan)
@@ -133,6 +143,8 @@ def branches_dataset(result, model, c, seconds: float) -> xr.Dataset:
         poincare[row, : branch.period] = p.poincare
         mu[row] = p.multipliers
     codes = {kind: k + 1 for k, kind in enumerate(KINDS)}
+    method = {"method": c.method, **({"harmonics": c.harmonics, "samples_per_period": c.samples}
+                                     if c.method == "harmonic_balance" else {})}
     return cf_attrs(xr.Dataset(
         {"branch": ("point", np.array([i for i, _, _ in points], dtype=np.int32), {"long_name": "branch index"}),
          "period": ("point", np.array([b.period for _, b, _ in points], dtype=np.int32),
@@ -151,4 +163,4 @@ def branches_dataset(result, model, c, seconds: float) -> xr.Dataset:
         attrs={"Conventions": CF_CONVENTIONS, "model": model.name, "parameter": c.parameter, "start": c.start,
                "bounds": list(c.bounds), "steps_per_period": c.steps_per_period, "branch_ends": " | ".join(b.end for b in result.branches),
                "branch_parents": [-1 if b.parent is None else b.parent for b in result.branches],
-               "wall_seconds": seconds}))
+               "wall_seconds": seconds, **method}))

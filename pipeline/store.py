@@ -296,6 +296,10 @@ def _control_template(plan: StudyPlan, empty):
         "control_distance": (dims + ("control_step",), empty((n_periods,)), {
             "long_name": "distance of the state at the forcing period's start from the nearest orbit point",
             "units": "1"}),
+        "control_section": (dims + ("control_step", "state"),
+                            empty((n_periods, len(plan.model.states)), extra_chunks=(n_periods, 1)), {
+            "long_name": "state at the forcing period's start (the controlled Poincare sequence from tau = 0)",
+            "units": "1", "comment": "poincare holds the kept periods only, as in every study"}),
     }
     coords = {"control_step": ("control_step", np.arange(n_periods), {
         "long_name": "forcing period counted from the start (transient periods included)"})}

@@ -103,6 +103,7 @@ def compute_chunk(plan: StudyPlan, chunk_id: int) -> tuple[dict[str, np.ndarray]
         data.update({f"control_{name}": v.reshape(shape) for name, v in controlled.summary.items()})
         data["control_perturbation"] = controlled.perturbation.T.reshape(shape + (-1,))
         data["control_distance"] = controlled.distance[:-1].T.reshape(shape + (-1,))
+        data["control_section"] = controlled.states[:-1].transpose(2, 0, 1).reshape(shape + (-1, out.poincare.shape[2]))
     if plan.analysis.lyapunov:
         analysed = analyse_lanes(plan, params, solver, out, period)
         data.update({name: v.reshape(shape + v.shape[1:]) for name, v in analysed.items()})

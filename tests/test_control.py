@@ -122,3 +122,76 @@ def test_sdof_upo_captured_and_held_by_the_mean_load(sdof_map, period):
     _, free = control_lanes(SDOF, SDOF.with_lanes(CHAOTIC, lanes), settings, start,
                             control_law(orbit.orbit, orbit.jacobians, orbit.sensitivity, 1e-30, 0.01), "f_m", 100)
     assert (free.summary["final_distance"] > 1e-3).mean() >= 0.75
+
+
+# the pipeline: study.control over a grid of initial states
+
+CONTROL_STUDY = ("study=seed002_ogy_control", "study.axes.x0.linspace=[-1.5,1.5,6]", "study.axes.v0.linspace=[0.0,0.0,1]",
+                 "solver.transient_periods=400", "solver.kept_periods=100", "study.control.capture_radius=0.1",
+                 "study.control.hold_periods=50")
+
+
+def test_control_study_stores_points_held_on_a_fixed_point_of_the_kernels_map(tmp_path):
+    import xarray as xr
+
+    from pipeline.run import run_study
+    from tests.conftest import make_config
+
+    cfg = make_config(tmp_path, *CONTROL_STUDY)
+    store = run_study(cfg)
+    ds = xr.open_zarr(store)
+    orbit = np.asarray(ds.attrs["control_orbit"])
+    # the stored orbit is a fixed point of the map the points were integrated with, by direct evaluation
+    kernel_map = LaneMap(SDOF, CHAOTIC, "f_m", cfg.solver.steps_per_period,
+                         cfg.solver.divergence_bound)
+    np.testing.assert_allclose(kernel_map(orbit[:, None])[0, :, 0], orbit, rtol=0, atol=1e-11)
+    assert ds.attrs["control_multipliers_abs"][0] > 1.0 > ds.attrs["control_multipliers_abs"][1]
+    captured = ds["control_captured"].values.ravel() == 1
+    assert captured.sum() >= 5
+    final = ds["poincare"].isel(cycle=-1).values.reshape(-1, 2)[captured]
+    np.testing.assert_allclose(final, np.broadcast_to(orbit, final.shape), rtol=0, atol=1e-12)
+    assert (ds["period"].values.ravel()[captured] == 1).all()  # captured before the kept periods
+    # the whole controlled sequence from tau = 0 ends in the kept periods' samples
+    np.testing.assert_array_equal(ds["control_section"].isel(control_step=slice(-99, None)).values,
+                                  ds["poincare"].isel(cycle=slice(0, 99)).values)
+    dp = ds["control_perturbation"].values.reshape(captured.size, -1)
+    assert np.abs(dp).max() <= 0.01 and (np.abs(dp[captured, -50:]) < 1e-12).all()
+    # the capture period is where the distance enters the capture radius for good
+    distance = ds["control_distance"].values.reshape(captured.size, -1)
+    for point in np.flatnonzero(captured):
+        k = int(ds["control_capture_period"].values.ravel()[point])
+        assert (distance[point, k:] <= 0.1).all() and (k == 0 or distance[point, k - 1] > 0.1)
+    figures = store.parent / "figures"
+    assert (figures / "control.png").stat().st_size > 0
+    assert f"{captured.sum()} of {captured.size}" in (figures / "control.md").read_text()
+
+
+BAD_CONTROL = [
+    (["study.control.parameter=zeta"], "study.control.parameter = 'zeta'", "allowed xi, Omega"),
+    (["study.control.capture_radius=0"], "study.control.capture_radius", "> 0"),
+    (["study.control.dp_max=-0.01"], "study.control.dp_max", "> 0"),
+    (["study.control.parameter=xi", "study.control.dp_max=0.2"], "study.control.dp_max", "a smaller dp_max"),
+    (["study.control.period=0"], "study.control.period", ">= 1"),
+    (["study.control.hold_periods=5000"], "study.control.hold_periods", "fewer than the periods"),
+    (["+study.control.guess.x=0.5"], "study.control.guess", "every state"),
+    (["study.control.poles=[1.5]"], "study.control.poles[0]", "inside (-1, 1)"),
+    (["study.control.poles=[0.1,0.2]"], "study.control", "allowed exactly 1"),
+    (["+study.axes.frequency={param: Omega, values: [1.44, 1.45]}"], "study.control", "initial-state axis"),
+    (["model.params.f_h=0.05", "model.params.Omega=0.5"], "study.control", "no unstable period-1 orbit"),
+    (["model.params.stiffness=rectangular", "study.control.parameter=contact_ratio", "study.control.dp_max=0.05"],
+     "study.control.parameter = 'contact_ratio'", "moves the switching phases"),
+    (["solver=newmark"], "study.control", "allowed solver=rk4"),
+]
+
+
+@pytest.mark.parametrize("overrides, key, allowed", BAD_CONTROL, ids=[" ".join(b[0])[:50] for b in BAD_CONTROL])
+def test_bad_control_settings_are_refused_in_one_line_before_any_work(tmp_path, overrides, key, allowed):
+    from pipeline.config import ConfigError
+    from pipeline.run import prepare
+    from tests.conftest import make_config
+
+    with pytest.raises(ConfigError) as refused:
+        prepare(make_config(tmp_path, *CONTROL_STUDY, *overrides))
+    message = str(refused.value)
+    assert "\n" not in message and key in message and allowed in message, message
+    assert not any(tmp_path.iterdir())

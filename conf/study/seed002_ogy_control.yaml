@@ -31,5 +31,6 @@ model:
   params: {Omega: 1.44, xi: 0.05, f_m: 0.1, f_h: 0.4, kappa: [0.3], b: 1.0}
   initial_state: {x: 0.1, v: 0.0}
 
-# the whole horizon kept: the stored Poincare samples are the controlled sequence from the start
-solver: {transient_periods: 0, kept_periods: 1500, max_period: 16, period_rtol: 1e-5}
+# 1,500 periods in all; the controlled sequence from the start is control_section, the kept periods
+# (poincare, period) the motion after capture for the points captured by then
+solver: {transient_periods: 1200, kept_periods: 300, max_period: 16, period_rtol: 1e-5}

@@ -37,27 +37,25 @@ def control_outputs(ds: xr.Dataset, plan: StudyPlan, plots: PlotConfig, out: Pat
     capture = _flat(ds, "control_capture_period", plan)
     dp = _flat(ds, "control_perturbation", plan)
     distance = _flat(ds, "control_distance", plan)
-    poincare = _flat(ds, "poincare", plan)  # (points, kept, n_state): ends of the kept periods
-    transient = plan.solver.transient_periods
+    section = _flat(ds, "control_section", plan)  # (points, periods, n_state) at the periods' starts
     orbit = _orbit(ds, plan)
-    ends = transient + 1 + np.arange(poincare.shape[1])  # the period each kept sample starts
+    steps = np.arange(dp.shape[1])
     fig, axes = plt.subplots(2, 3, figsize=(15, 8.4), layout="constrained")
     x, y = model.state_names[0], model.state_names[1]
     ax = axes[0, 0]
-    before = ends[None, :] < np.where(capture >= 0, capture, ends[-1] + 1)[:, None]
-    ax.plot(poincare[..., 0][before], poincare[..., 1][before], ",", color="0.55", label="uncontrolled (before capture)")
+    before = steps[None, :] < np.where(capture >= 0, capture, steps.size)[:, None]
+    ax.plot(section[..., 0][before], section[..., 1][before], ",", color="0.55", label="uncontrolled (before capture)")
     after = ~before & captured[:, None]
-    ax.plot(poincare[..., 0][after], poincare[..., 1][after], ".", color="tab:blue", ms=3, label="controlled")
+    ax.plot(section[..., 0][after], section[..., 1][after], ".", color="tab:blue", ms=3, label="controlled")
     ax.plot(orbit[:, 0], orbit[:, 1], "x", color="tab:red", ms=9, mew=2, label=f"UPO (period {c.period})")
     ax.set_xlabel(x)
     ax.set_ylabel(y)
     ax.set_title("Poincare section", fontsize=9)
     ax.legend(fontsize=7)
     example = _example(capture, captured)
-    steps = np.arange(dp.shape[1])
     if example is not None:
         ax = axes[0, 1]
-        ax.plot(ends, poincare[example, :, model.observable], ".", ms=2, color="k")
+        ax.plot(steps, section[example, :, model.observable], ".", ms=2, color="k")
         ax.axvline(capture[example], color="tab:red", lw=0.8, label=f"captured at period {capture[example]}")
         ax.set_xlabel("forcing period")
         ax.set_ylabel(f"{model.state_names[model.observable]} at the section")

@@ -189,22 +189,27 @@ class _Shooting(BranchEquations):
                           floquet_multipliers(run.monodromy), len(run.events), unknowns=u[:-1].copy())
 
     def doubled_start(self, bif: Bifurcation):
-        """Predictor ``u* + ds t`` and tangent ``t``: ``(v, 0)``, ``v`` the eigenvector of the
-        multiplier -1, made orthogonal to the old branch's tangent."""
-        point = bif.point
+        """Predictor ``u* + ds t`` and tangent ``t = (v, 0)``, ``v`` the eigenvector of the
+        multiplier -1; where the corrector from it lands on the old branch, ``t`` made orthogonal
+        to the old branch's tangent, and smaller steps."""
+        point, period = bif.point, 2 * bif.period
         u_star = np.append(point.state, point.parameter)
         _, jac, r_lam, run = self.evaluate(u_star, bif.period)
         mu, vectors = np.linalg.eig(run.monodromy)
         v = np.real(vectors[:, np.argmin(np.abs(mu + 1.0))])
         t = np.append(v / np.linalg.norm(v), 0.0)
-        # the old branch, traversed twice, solves the doubled problem too, and meets the
-        # constraint t . (u - u_pred) = 0 at a parameter ds / (t . its tangent) away: at a P4 -> P8
-        # doubling of multi_clearance the corrector slid back onto it. Orthogonal to its tangent
-        # (regular at a doubling: M - I is not singular), the constraint misses it to first order.
+        # the old branch, traversed twice, solves the doubled problem too and meets the constraint
+        # t . (u - u_pred) = 0 a parameter ds / (t . its tangent) away: at multi_clearance's
+        # P4 -> P8 doubling the corrector slid back onto it. Orthogonal to its tangent (regular at
+        # a doubling: M - I is not singular) the constraint misses it to first order.
         old = self.tangent(Corrected(u_star, jac, r_lam, point, 0), np.append(np.zeros(v.size), 1.0))
-        t = t - (t @ old) * old
-        t /= np.linalg.norm(t)
-        return u_star + self.settings.step * t, t, 2 * bif.period
+        across = t - (t @ old) * old
+        for direction in (t, across / np.linalg.norm(across)):
+            for ds in self.settings.step * 0.5**np.arange(4):
+                corrected = self.correct(u_star + ds * direction, direction, period)
+                if corrected is not None and not _collapsed(corrected.point, period):
+                    return u_star + ds * direction, direction, period
+        return u_star + self.settings.step * t, t, period
 
 
 def _near_unit_pair(mu: np.ndarray, tol: float = 1e-3) -> bool:

@@ -58,7 +58,7 @@ def report(name: str, seconds: float, points: int, periods: int, summary: dict) 
     distance = summary["final_distance"][held].max() if held.any() else float("nan")
     final_dp = np.nanmax(summary["final_perturbation"][held]) if held.any() else float("nan")
     print(f"{name:<34} {seconds:9.2f} s {seconds / points / periods * 1e6:9.1f} us/point-period "
-          f"captured {held.sum():>4}/{points:<4} final distance {distance:.2e}  final |dp| {final_dp:.2e}")
+          f"captured {held.sum():>4}/{held.size:<4} final distance {distance:.2e}  final |dp| {final_dp:.2e}")
 
 
 def main() -> None:

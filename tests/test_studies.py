@@ -18,7 +18,9 @@ def test_shipped_study_runs_reduced(tmp_path, study):
     # the classification needs 1,000 kept periods (the 0-1 test), so the reduced run keeps only the
     # Lyapunov exponents of the studies that ask for analyses, over a short average
     reduced = (f"study={study}", "solver.kept_periods=8", "solver.max_period=4", "analysis.classify=false",
-               "analysis.transient_periods=2", "analysis.averaging_periods=4", "analysis.renormalize_every=1")
+               "analysis.transient_periods=2", "analysis.averaging_periods=4", "analysis.renormalize_every=1",
+               # a controlled point is captured when it stays for hold_periods within the 13 periods
+               "study.control.hold_periods=2", "study.control.search_periods=200")
     # transient records (seed 004) keep the response from t = 0, their windows inside the 8 periods
     transient = make_config(tmp_path, *reduced).study.transient.outputs
     cfg = make_config(tmp_path, *reduced, *(("solver.transient_periods=0", "study.transient.periods=2",

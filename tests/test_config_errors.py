@@ -84,24 +84,48 @@ def _with_unwritable_studies(folder):
     return folder
 
 
+#: the cases also run as ``python -m pipeline`` processes: the exit code and the one line on stderr of
+#: the real command (composition, parsing, schema, a path, an executor); every case runs in-process
+#: through the command line's own preflight
+CLI_CASES = {("model=nonexistent",), ("study=broken",), ("+foo=1",), ("solver.steps_per_period=abc",),
+             ("results_root=/etc/passwd/results",), ("executor=distributed",)}
+
+
+def _command(folder, overrides):
+    conf = _with_unwritable_studies(folder) / "conf"
+    return (f"results_root={folder / 'results'}", f"hydra.searchpath=[file://{conf}]", *overrides)
+
+
 @pytest.fixture(scope="module")
 def refusals(request, tmp_path_factory):
-    """Each BAD case's run of the command line, all run at once: ``{tuple(overrides): (result, folder)}``."""
-    def command(folder, overrides):
-        conf = _with_unwritable_studies(folder) / "conf"
-        return (f"results_root={folder / 'results'}", f"hydra.searchpath=[file://{conf}]", *overrides)
+    """Each CLI case's run of the command line, all run at once: ``{tuple(overrides): (result, folder)}``."""
+    return cli_per_case(request, tmp_path_factory, "test_bad_config_is_refused_by_the_command_line", _command)
 
-    return cli_per_case(request, tmp_path_factory, "test_bad_config_is_refused_with_one_line", command)
+
+def _assert_refused(returncode, stderr, folder, key, allowed):
+    lines = stderr.strip().splitlines()
+    assert returncode == 2, stderr
+    assert len(lines) == 1 and lines[0].startswith("error: "), stderr
+    assert key in lines[0] and allowed in lines[0], lines[0]
+    assert not (folder / "results").exists()
 
 
 @pytest.mark.parametrize("overrides, key, allowed", BAD, ids=[b[0][0][:40] for b in BAD])
-def test_bad_config_is_refused_with_one_line(refusals, overrides, key, allowed):
+def test_bad_config_is_refused_with_one_line(tmp_path, capsys, overrides, key, allowed):
+    from pipeline.cli import preflight
+
+    with pytest.raises(SystemExit) as exited:
+        preflight(list(_command(tmp_path, overrides)))
+    _assert_refused(exited.value.code, capsys.readouterr().err, tmp_path, key, allowed)
+
+
+CLI_BAD = [case for case in BAD if tuple(case[0]) in CLI_CASES]
+
+
+@pytest.mark.parametrize("overrides, key, allowed", CLI_BAD, ids=[b[0][0][:40] for b in CLI_BAD])
+def test_bad_config_is_refused_by_the_command_line(refusals, overrides, key, allowed):
     result, folder = refusals[tuple(overrides)]
-    lines = result.stderr.strip().splitlines()
-    assert result.returncode == 2, result.stderr
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    assert key in lines[0] and allowed in lines[0], lines[0]
-    assert not (folder / "results").exists()
+    _assert_refused(result.returncode, result.stderr, folder, key, allowed)
 
 
 def test_a_step_beyond_rk4_stability_is_refused_before_any_work(tmp_path):

@@ -10,15 +10,6 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
-# the suite is compile-bound on a fresh clone (every model's kernels, once per record plan, in each
-# worker): at LLVM optimisation level 1 numba compiles them about 30 % faster, at the price of
-# slower kernels (about 1.4x on the SDOF sweep), which few tests feel. Set before numba is imported
-# here and inherited by the suite's subprocesses and Dask workers; a caller's NUMBA_OPT wins, and
-# the benchmarks run at numba's default (3). Results do not depend on it: without fastmath LLVM may
-# not reassociate or fuse floating-point operations at any level (multi_clearance's chaotic
-# Poincare samples after 250 periods were bitwise equal at levels 1 and 3).
-os.environ.setdefault("NUMBA_OPT", "1")
-
 import pytest
 
 from pipeline.cli import compose

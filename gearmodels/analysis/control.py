@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from gearmodels.analysis.orbits import floquet_multipliers
 from gearmodels.integrate import STATUS_OK, RK4Settings, integrate_lanes
 from gearmodels.updates import integrate_with_updates
 
@@ -95,8 +96,7 @@ class ControlLaw:
 
     @property
     def multipliers(self) -> np.ndarray:
-        mu = np.linalg.eigvals(self.A)
-        return mu[np.argsort(-np.abs(mu), kind="stable")]
+        return floquet_multipliers(self.A)
 
     @property
     def closed_loop(self) -> np.ndarray:
@@ -115,6 +115,17 @@ class ControlLaw:
         return np.where(on, dp, 0.0)
 
 
+def composite_map(jacobians, sensitivity=None) -> tuple[np.ndarray, np.ndarray | None]:
+    """``A = J_{n-1} ... J_0`` of the one-period Jacobians along an orbit and, given the sensitivity
+    ``b_0`` of the first period, ``B = J_{n-1} ... J_1 b_0``."""
+    A = jacobians[0]
+    B = None if sensitivity is None else np.asarray(sensitivity, dtype=float)
+    for J in jacobians[1:]:
+        A = J @ A
+        B = None if B is None else J @ B
+    return A, B
+
+
 def control_law(orbit, jacobians, sensitivity, capture_radius: float, dp_max: float, poles=None) -> ControlLaw:
     """The law at the orbit whose one-period Jacobians are ``jacobians[k]`` (at ``orbit[k]``) and
     whose sensitivity to the parameter over the period from ``orbit[0]`` is ``sensitivity``."""
@@ -122,9 +133,7 @@ def control_law(orbit, jacobians, sensitivity, capture_radius: float, dp_max: fl
         raise ControlError(f"capture_radius = {capture_radius} is out of range: allowed a finite number > 0")
     if not (np.isfinite(dp_max) and dp_max > 0):
         raise ControlError(f"dp_max = {dp_max} is out of range: allowed a finite number > 0")
-    A, B = jacobians[0], np.asarray(sensitivity, dtype=float)
-    for J in jacobians[1:]:
-        A, B = J @ A, J @ B
+    A, B = composite_map(jacobians, sensitivity)
     return ControlLaw(np.asarray(orbit, dtype=float), A, B, placement_gain(A, B, poles), capture_radius, dp_max)
 
 
@@ -198,11 +207,7 @@ class LaneOrbit:
 
     @property
     def multipliers(self) -> np.ndarray:
-        A = self.jacobians[0]
-        for J in self.jacobians[1:]:
-            A = J @ A
-        mu = np.linalg.eigvals(A)
-        return mu[np.argsort(-np.abs(mu), kind="stable")]
+        return floquet_multipliers(composite_map(self.jacobians)[0])
 
 
 class LaneMap:
@@ -248,8 +253,8 @@ def lane_orbit(lane_map: LaneMap, guess, period: int = 1, tol: float = 1e-11, ma
     y = np.array(guess, dtype=float)
     size = np.inf
     for iteration in range(max_iter + 1):
-        points = np.vstack([y, lane_map(y[:, None], periods=period)[:-1, :, 0]])
-        residual = lane_map(points[-1][:, None])[0, :, 0] - y
+        ends = lane_map(y[:, None], periods=period)[:, :, 0]
+        points, residual = np.vstack([y, ends[:-1]]), ends[-1] - y
         size = float(np.abs(residual).max())
         jacobians, sensitivity = lane_map.linearise(points)
         if size < tol:
@@ -258,10 +263,7 @@ def lane_orbit(lane_map: LaneMap, guess, period: int = 1, tol: float = 1e-11, ma
             return LaneOrbit(points, jacobians, sensitivity[0], lane_map.parameter, size, iteration)
         if not np.isfinite(size) or iteration == max_iter:
             break
-        A = jacobians[0]
-        for J in jacobians[1:]:
-            A = J @ A
-        y = y - np.linalg.solve(A - np.eye(y.size), residual)
+        y = y - np.linalg.solve(composite_map(jacobians)[0] - np.eye(y.size), residual)
     raise ControlError(f"Newton for a period-{period} orbit of the lane kernel's map did not converge in "
                        f"{max_iter} iterations (residual {size:.3g})")
 
@@ -322,5 +324,5 @@ def control_lanes(model, params: dict, settings: RK4Settings, initial_state, law
 
 
 __all__ = ["CONTROLLABILITY_LIMIT", "ControlError", "ControlLaw", "ControlRun", "LaneMap", "LaneOrbit",
-           "close_returns", "control_lanes", "control_law", "control_map", "find_orbit", "lane_orbit",
+           "close_returns", "composite_map", "control_lanes", "control_law", "control_map", "find_orbit", "lane_orbit",
            "placement_gain", "summarise"]
